@@ -195,3 +195,31 @@ class EStop(Message, kind="estop"):
     def _check(self) -> None:
         if not self.reason.strip():
             raise MessageError(self.kind, "reason", "is empty; say who stopped and why")
+
+
+@dataclass(frozen=True)
+class TaskPoint(Message, kind="task_point"):
+    """Where the task wants the pen tip at `stamp`: the reference point in the workpiece frame
+    the robot is steering to, and whether the pen is down (drawing) there."""
+
+    p_P: tuple[float, float, float]  # [m] reference tip position in the palette frame P
+    pen_down: bool
+
+
+ROBOT_MODES = ("starting", "running", "stopping", "holding", "done")
+
+
+@dataclass(frozen=True)
+class RobotMode(Message, kind="robot_mode"):
+    """The robot's state machine: running a task, stopping (a controlled stop under way),
+    holding (at rest, servoing on the stop position), or done. `reason` says why it left
+    running (empty while running)."""
+
+    mode: str
+    reason: str = ""
+
+    def _check(self) -> None:
+        if self.mode not in ROBOT_MODES:
+            raise MessageError(
+                self.kind, "mode", f"is not one of {', '.join(ROBOT_MODES)}", value=self.mode
+            )
