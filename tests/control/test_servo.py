@@ -266,3 +266,22 @@ def test_friction_feedforward_halves_the_tracking_error_on_a_sine(
     by_friction_ff = rms(runs["ff"] - runs["frictionless"], axis=0)
     by_friction_no_ff = rms(runs["no_ff"] - runs["frictionless"], axis=0)
     assert np.all(by_friction_ff < 0.5 * by_friction_no_ff), by_friction_ff / by_friction_no_ff
+
+
+def test_the_servo_clamps_its_reference_to_the_joint_range_and_speed(
+    arm: Arm,
+) -> None:
+    lower, upper = arm.lower, arm.upper
+    v_max = np.full(5, 0.5)
+    kwargs: dict[str, Any] = dict(dt=1e-3, torque_limit=np.full(5, 1e6))
+    gains = PDGains.from_bandwidth(arm.model, np.zeros(5), 15.0, 1.0)
+    limited = JointServo(
+        arm.model, gains, position_limits=(lower, upper), velocity_limit=v_max, **kwargs
+    )
+    free = JointServo(arm.model, gains, **kwargs)
+    q = 0.5 * (lower + upper)
+    q_ref, v_ref = upper + 0.3, np.full(5, 3.0)  # past the range and the speed
+    out = limited.update(q, q_ref, v_ref)
+    inside = free.update(q, upper, v_max)
+    np.testing.assert_allclose(out.tau, inside.tau, rtol=1e-12)
+    np.testing.assert_allclose(out.error, upper - q)

@@ -237,3 +237,35 @@ def test_a_target_stepping_at_a_sensor_rate_is_followed_without_amplifying_its_s
         if k > 1000:  # past the start from rest
             worst = np.maximum(worst, np.abs(sp.q - smooth(k * dt)))
     assert np.all(worst < 2e-4), worst
+
+
+@pytest.mark.parametrize("rate_hz", RATES)
+def test_stop_brings_a_moving_stream_to_rest_within_the_limits(
+    limits: Limits, rate_hz: float
+) -> None:
+    s = stream(limits, rate_hz)
+    target = Q0 + np.array([1.5, -0.8, 0.9, 1.0, -2.0])
+    for _ in range(round(0.3 * rate_hz)):  # mid-move, well under way
+        moving = s.update(target)
+    assert np.max(np.abs(moving.v)) > 0.2  # rad/s: genuinely moving when stopped
+    v_prev, a_prev = moving.v, moving.a
+    ticks = 0
+    while True:
+        point = s.stop()
+        ticks += 1
+        assert np.all(np.abs(point.v) <= limits.v + 1e-9)
+        assert np.all(np.abs(point.a) <= limits.a + 1e-6)
+        assert np.all(np.abs(point.v - v_prev) <= limits.a * s.dt * 1.0001 + 1e-12)
+        assert np.all(np.abs(point.a - a_prev) <= limits.j * s.dt * 1.0001 + 1e-9)
+        v_prev, a_prev = point.v, point.a
+        if point.result is StreamResult.FINISHED:
+            break
+        assert ticks < 5 * rate_hz, "the stop never finished"
+    assert np.max(np.abs(point.v)) < 1e-9
+    # The stop is quick: no slower than turning each joint's acceleration round to full braking
+    # (the speed still growing meanwhile), braking at the limit, and ramping out.
+    a0, v0 = np.abs(moving.a), np.abs(moving.v) + moving.a**2 / (2 * limits.j)
+    bound = np.max((a0 + limits.a) / limits.j + v0 / limits.a + limits.a / limits.j)
+    assert ticks * s.dt <= bound + 2 * s.dt
+    held = s.stop()
+    np.testing.assert_allclose(held.q, point.q, atol=1e-12)  # and it holds where it stopped

@@ -90,6 +90,8 @@ class ArmLoop:
             torque_limit=torque_limit,
             gravity_compensation=cfg.gravity_compensation,
             friction_feedforward=friction if cfg.friction_feedforward else None,
+            position_limits=(arm.lower, arm.upper),
+            velocity_limit=np.array([j.max_velocity for j in joints]),
         )
         setpoint_rate = cfg.setpoint_rate_hz or cfg.rate_hz
         substeps = cfg.rate_hz / setpoint_rate
@@ -122,7 +124,15 @@ class ArmLoop:
         continuous): the seed's 10 kHz servo without paying for IK and ruckig 10 000 times a
         second. The returned tick is the last servo tick's.
         """
-        setpoint = self.stream.update(target_q, target_v, target_a)
+        return self._servo(self.stream.update(target_q, target_v, target_a))
+
+    def tick_stop(self) -> ArmTick:
+        """One setpoint period of a controlled stop: the fastest jerk-limited deceleration to
+        rest within the joint limits, then holding where it came to rest (`result` FINISHED
+        once at rest)."""
+        return self._servo(self.stream.stop())
+
+    def _servo(self, setpoint: Setpoint) -> ArmTick:
         if self.substeps == 1:
             q_measured = self.plant.encoders()
             servo = self.servo.update(q_measured, setpoint.q, setpoint.v, setpoint.a)

@@ -72,6 +72,8 @@ class JointServo:
         gravity_compensation: bool = True,
         friction_feedforward: JointFriction | None = None,
         velocity_cutoff_hz: float = 150.0,
+        position_limits: tuple[Array, Array] | None = None,
+        velocity_limit: Array | None = None,
     ) -> None:
         self.model = model
         self.data = model.createData()
@@ -86,6 +88,14 @@ class JointServo:
         self._q_prev: Array | None = None
         self._v_est = np.zeros(model.nv)
         self._zero = np.zeros(model.nv)
+        # The servo is the last word on limits: whatever a planner asks, the reference it servos
+        # on stays inside the joint range and the speed limit, and the torque inside the drive's.
+        self._lower, self._upper = (
+            (np.array(position_limits[0], float), np.array(position_limits[1], float))
+            if position_limits is not None
+            else (None, None)
+        )
+        self._v_limit = None if velocity_limit is None else np.array(velocity_limit, float)
 
     def reset(self) -> None:
         self._q_prev = None
@@ -99,6 +109,10 @@ class JointServo:
             # v̂ ← v̂ + α·((q − q_prev)/dt − v̂), with α/dt folded into one constant
             self._v_est = self._keep * self._v_est + self._gain * (q_measured - self._q_prev)
         self._q_prev = q_measured
+        if self._lower is not None and self._upper is not None:
+            q_ref = np.minimum(np.maximum(q_ref, self._lower), self._upper)
+        if self._v_limit is not None:
+            v_ref = np.minimum(np.maximum(v_ref, -self._v_limit), self._v_limit)
         error = q_ref - q_measured
         tau = self.gains.kp * error + self.gains.kd * (v_ref - self._v_est)
         if a_ref is not None and self.gravity_compensation:

@@ -99,6 +99,17 @@ class SetpointStream:
             self._stepping -= 1
         return self._stepping == 0
 
+    def stop(self) -> Setpoint:
+        """Step one dt of a controlled stop: ruckig's velocity interface onto zero velocity and
+        acceleration, as fast as the acceleration and jerk limits allow; once at rest it stays
+        (FINISHED). Any later `update` resumes from wherever the stop left the setpoint."""
+        inp = self._inp
+        inp.minimum_duration = None
+        inp.control_interface = ruckig.ControlInterface.Velocity
+        inp.target_velocity, inp.target_acceleration = self._zero, self._zero
+        self._previous, self._v_smooth, self._stepping = None, None, 0
+        return self._step(limited=False)
+
     def update(
         self, target_q: Array, target_v: Array | None = None, target_a: Array | None = None
     ) -> Setpoint:
@@ -156,6 +167,10 @@ class SetpointStream:
             # Not the target's acceleration: a stepping target's is noise (5 rad/s² from 0.02 mm
             # steps, measured), and ruckig would chase it.
             inp.target_acceleration = self._zero
+        return self._step(limited)
+
+    def _step(self, limited: bool) -> Setpoint:
+        inp = self._inp
         try:
             result = self._otg.update(inp, self._out)
         except RuckigError as exc:  # ruckig raises on input it validates (a target past a limit)
