@@ -90,11 +90,11 @@ class JointServo:
         self._zero = np.zeros(model.nv)
         # The servo is the last word on limits: whatever a planner asks, the reference it servos
         # on stays inside the joint range and the speed limit, and the torque inside the drive's.
-        self._lower, self._upper = (
-            (np.array(position_limits[0], float), np.array(position_limits[1], float))
-            if position_limits is not None
-            else (None, None)
-        )
+        self._lower: Array | None = None
+        self._upper: Array | None = None
+        if position_limits is not None:
+            self._lower = np.array(position_limits[0], dtype=float)
+            self._upper = np.array(position_limits[1], dtype=float)
         self._v_limit = None if velocity_limit is None else np.array(velocity_limit, float)
 
     def reset(self) -> None:
