@@ -99,6 +99,12 @@ def test_occlusions_lose_samples_in_bursts_of_the_specified_share_and_length() -
     assert all(always.measure(k * 0.01, X_SR) is not None for k in range(1000))
 
 
+def test_a_spec_from_a_file_takes_lists() -> None:
+    spec = LpsSpec(bias_S=[0, 0, 1e-4], reflectors_R=[[0.1, 0, 0], [0, 0.1, 0], [0, 0, 0]])  # type: ignore[arg-type]
+    assert spec.bias_S == (0.0, 0.0, 1e-4) and spec.reflectors_R[1] == (0.0, 0.1, 0.0)
+    assert hash(spec) == hash(LpsSpec(bias_S=spec.bias_S, reflectors_R=spec.reflectors_R))
+
+
 def test_a_run_is_repeatable_for_a_seed() -> None:
     a, b = (SimulatedLps(LpsSpec(seed=5, dropout_fraction=0.2)) for _ in range(2))
     for k in range(200):
@@ -119,6 +125,8 @@ def test_a_run_is_repeatable_for_a_seed() -> None:
         ({"rate_hz": 0.0}, "rate_hz"),
         ({"noise_point_m": -1e-5}, "noise_point_m"),
         ({"bias_S": (0.0, 0.0)}, "bias_S"),
+        ({"bias_S": "0 0 0"}, "bias_S"),
+        ({"reflectors_R": ((0, 0, 0), (0.1, 0, 0), (0, "y", 0))}, "reflectors_R"),
     ],
 )
 def test_a_bad_spec_is_named(changes: dict[str, object], field: str) -> None:

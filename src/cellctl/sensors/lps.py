@@ -56,6 +56,14 @@ class LpsSpec:
 
     def __post_init__(self) -> None:
         where = "LpsSpec"
+        # Sequences from a file arrive as lists: keep them as (hashable) tuples.
+        object.__setattr__(self, "bias_S", _floats(where, "bias_S", self.bias_S))
+        points = self.reflectors_R
+        if not isinstance(points, list | tuple):
+            raise ConfigError(f"{where}.reflectors_R: must be three points (3, 3) [m]")
+        object.__setattr__(
+            self, "reflectors_R", tuple(_floats(where, "reflectors_R", p) for p in points)
+        )
         for name in ("rate_hz", "latency_s", "noise_point_m", "scale_error"):
             value = getattr(self, name)
             if not math.isfinite(value):
@@ -87,6 +95,14 @@ class LpsSpec:
                 f"{where}.reflectors_R: the three reflectors are (nearly) collinear; "
                 "they must span a triangle to fix the orientation"
             )
+
+
+def _floats(where: str, name: str, value: object) -> tuple[float, ...]:
+    if not isinstance(value, list | tuple) or not all(
+        isinstance(v, int | float) and not isinstance(v, bool) for v in value
+    ):
+        raise ConfigError(f"{where}.{name}: must be a list of numbers [m], got {value!r}")
+    return tuple(float(v) for v in value)
 
 
 def kabsch(a: ArrayLike, b: ArrayLike) -> tuple[Array, Array]:
