@@ -459,6 +459,19 @@ def topics(path: str | Path) -> list[str]:
     return sorted({channel.topic for _, channel, _ in _records(Path(path))})
 
 
+def bus_kinds(path: str | Path) -> dict[str, str] | None:
+    """The kind each bus-message topic carries, from the recording's summary; None for a file
+    without one (a torn file: the kinds show as its messages are read)."""
+    found = _summary_channels(path)
+    if found is None:
+        return None
+    return {
+        c.topic: c.metadata[KIND_METADATA]
+        for c in found[0].values()
+        if c.metadata.get(KIND_METADATA)
+    }
+
+
 def message_counts(path: str | Path) -> dict[str, int] | None:
     """Messages per topic from the recording's summary; None for a file without one."""
     found = _summary_channels(path)

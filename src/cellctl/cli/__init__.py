@@ -6,10 +6,10 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from cellctl.cli import bench, demo, experiment, kin, model, robot
+from cellctl.cli import bench, demo, experiment, kin, model, replay, robot
 from cellctl.errors import CellctlError
 
-COMMANDS = (robot, kin, model, bench, demo, experiment)  # each has register(subparsers)
+COMMANDS = (robot, kin, model, bench, demo, experiment, replay)  # each has register(subparsers)
 
 
 def build_parser() -> argparse.ArgumentParser:
