@@ -11,6 +11,7 @@ from cellctl.bus.config import BusConfig
 from cellctl.bus.errors import BusError, MessageError
 from cellctl.bus.keys import KeyParts, device_key, devices_of, key, parse_key
 from cellctl.bus.messages import (
+    Command,
     EStop,
     JointState,
     Message,
@@ -37,6 +38,7 @@ __all__ = [
     "Bus",
     "BusConfig",
     "BusError",
+    "Command",
     "DeviceEvent",
     "DeviceWatcher",
     "EStop",
@@ -46,12 +48,12 @@ __all__ = [
     "Message",
     "MessageError",
     "PoseSample",
-    "RobotMode",
     "Publisher",
+    "RobotMode",
     "Status",
-    "TaskPoint",
     "StreamWatchdog",
     "Subscription",
+    "TaskPoint",
     "WatchdogMonitor",
     "decode",
     "device_key",

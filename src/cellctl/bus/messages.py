@@ -223,3 +223,21 @@ class RobotMode(Message, kind="robot_mode"):
             raise MessageError(
                 self.kind, "mode", f"is not one of {', '.join(ROBOT_MODES)}", value=self.mode
             )
+
+
+COMMANDS = ("start", "pause", "resume", "stop")
+
+
+@dataclass(frozen=True)
+class Command(Message, kind="command"):
+    """An operator's request to the robot: start the task, pause (a controlled stop, holding),
+    resume (re-approach the task where it paused), or stop (end the run, at rest)."""
+
+    action: str
+    source: str = ""  # who asked (the daemon, a viewer, a test)
+
+    def _check(self) -> None:
+        if self.action not in COMMANDS:
+            raise MessageError(
+                self.kind, "action", f"is not one of {', '.join(COMMANDS)}", value=self.action
+            )

@@ -102,8 +102,10 @@ class Subscription(Generic[M]):
         kind: type[M],
         on_message: Callable[[M], None],
         on_reject: Callable[[MessageError], None] | None,
+        on_keyed: Callable[[str, M], None] | None = None,
     ) -> None:
         self.key = key
+        self._on_keyed = on_keyed
         self.kind = kind
         self.received = 0  # valid messages delivered to on_message
         self.rejected = 0  # malformed samples refused
@@ -131,7 +133,10 @@ class Subscription(Generic[M]):
             self._reject(error)
             return
         self.received += 1
-        self._call(self._on_message, message)
+        if self._on_keyed is not None:
+            self._call(lambda m: self._on_keyed(sample_key, m), message)  # type: ignore[misc]
+        else:
+            self._call(self._on_message, message)
 
     def _reject(self, error: MessageError) -> None:
         self.rejected += 1
@@ -292,6 +297,22 @@ class Bus:
         self._require_open()
         _check_key_expr(key, concrete=False)
         subscription = Subscription(key, kind, on_message, on_reject)
+        subscription._subscriber = self._session.declare_subscriber(key, subscription._handle)
+        self._keep(subscription)
+        return subscription
+
+    def subscribe_keyed(
+        self,
+        key: str,
+        kind: type[M],
+        on_message: Callable[[str, M], None],
+        on_reject: Callable[[MessageError], None] | None = None,
+    ) -> Subscription[M]:
+        """As `subscribe`, but `on_message(key, message)` also gets each sample's own key: for
+        recorders and viewers listening to many devices through one wildcard."""
+        self._require_open()
+        _check_key_expr(key, concrete=False)
+        subscription = Subscription(key, kind, lambda _m: None, on_reject, on_message)
         subscription._subscriber = self._session.declare_subscriber(key, subscription._handle)
         self._keep(subscription)
         return subscription

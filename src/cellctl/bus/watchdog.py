@@ -44,6 +44,7 @@ class StreamWatchdog:
         period: float,
         *,
         n_periods: float = 3.0,
+        latency: float = 0.0,
         clock: Callable[[], float] = cell_now,
     ) -> None:
         if not (math.isfinite(period) and period > 0.0):
@@ -53,7 +54,9 @@ class StreamWatchdog:
         self.name = name
         self.period = period  # [s]
         self.n_periods = n_periods
-        self.limit = n_periods * period  # [s] age beyond which the stream is stale
+        self.limit = n_periods * period  # [s] arrival age beyond which the stream is stale
+        # [s] stamp age beyond which it is stale: a sample is already `latency` old on arrival
+        self.stamp_limit = self.limit + latency
         self.samples = 0
         self.out_of_order = 0  # samples whose stamp was older than the newest seen
         self._clock = clock
@@ -88,8 +91,9 @@ class StreamWatchdog:
         limit = f"{self.limit * 1e3:.1f} ms ({self.n_periods:g} periods)"
         if arrival_age > self.limit:
             reason = f"no sample arrived for {arrival_age * 1e3:.1f} ms > {limit}"
-        elif stamp_age > self.limit:
-            reason = f"newest stamp is {stamp_age * 1e3:.1f} ms old > {limit}"
+        elif stamp_age > self.stamp_limit:
+            budget = f"{self.stamp_limit * 1e3:.1f} ms ({self.n_periods:g} periods + latency)"
+            reason = f"newest stamp is {stamp_age * 1e3:.1f} ms old > {budget}"
         else:
             return Health(False, "fresh", arrival_age, stamp_age)
         return Health(True, reason, arrival_age, stamp_age)

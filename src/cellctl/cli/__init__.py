@@ -6,10 +6,10 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from cellctl.cli import bench, demo, experiment, kin, model, replay, robot
+from cellctl.cli import bench, demo, experiment, kin, model, replay, robot, run
 from cellctl.errors import CellctlError
 
-COMMANDS = (robot, kin, model, bench, demo, experiment, replay)  # each has register(subparsers)
+COMMANDS = (robot, kin, model, bench, demo, experiment, run, replay)  # each: register(subparsers)
 
 
 def build_parser() -> argparse.ArgumentParser:

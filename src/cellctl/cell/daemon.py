@@ -1,0 +1,271 @@
+"""`cellctl run`: start a cell's devices as processes on Zenoh, supervise them, record every
+stream, and end the run with the robot at rest.
+
+One run is one *phase* per configuration: the cell as calibrated, and — when the cell asks for
+`compare_uncorrected` — the same cell again without the field correction, so the report shows
+what the calibration is worth. Each phase:
+
+1. the daemon opens the bus (listening first) and the recorder subscribes to every stream;
+2. it starts the plotter, the tracker and the robot, each its own process, and waits for their
+   liveliness tokens;
+3. the robot starts by itself once the tracker has warmed up, approaches the task's start and
+   draws; the daemon shows progress from the robot's `task` stream;
+4. the phase ends when the robot is done (at rest at the end of the task), stopped and holding
+   (a safety stop: stale tracker, device down, e-stop), out of time (`--duration`), or on
+   Ctrl-C; in the last two the daemon asks the robot to stop and waits until it is at rest;
+5. the devices get SIGINT (the robot brings itself to rest before it exits), then SIGKILL if
+   they hang; the recording is closed and the figures are computed from it.
+
+A device process that dies is reported with the tail of its log; the robot sees its
+liveliness go and stops by itself.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+from tqdm import tqdm
+
+from cellctl.bus import clock
+from cellctl.bus.keys import key
+from cellctl.bus.messages import Command, RobotMode, TaskPoint
+from cellctl.bus.session import Bus, DeviceWatcher
+from cellctl.cell.config import DEVICE_ORDER, CellFile
+from cellctl.cell.recorder import CellRecorder
+from cellctl.cell.report import figures
+from cellctl.devices.streams import COMMAND, MODE, TASK
+from cellctl.errors import CellctlError
+from cellctl.robots import load_arm
+
+logger = logging.getLogger("cellctl.cell")
+
+UP_TIMEOUT = 30.0  # [s] for every device's token to appear (imports + model building)
+START_TIMEOUT = 20.0  # [s] from all devices up to the robot running
+REST_TIMEOUT = 5.0  # [s] for the robot to come to rest once asked
+EXIT_TIMEOUT = 8.0  # [s] for a device to exit after SIGINT, then SIGKILL
+HOLD_RECORD_S = 0.3  # [s] recorded after the robot came to rest, so the hold is on file
+
+
+class DeviceProcess:
+    def __init__(self, kind: str, args: list[str], log_path: Path) -> None:
+        self.kind = kind
+        self.log_path = log_path
+        self._log: IO[bytes] = log_path.open("wb")
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", "cellctl.devices", kind, *args],
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
+        )
+
+    def alive(self) -> bool:
+        return self.process.poll() is None
+
+    def log_tail(self, lines: int = 12) -> str:
+        self._log.flush()
+        text = self.log_path.read_text(errors="replace").splitlines()
+        return "\n".join(text[-lines:])
+
+    def stop(self) -> int:
+        if self.alive():
+            self.process.send_signal(2)  # SIGINT: the device reaches a safe state, then exits
+            try:
+                self.process.wait(EXIT_TIMEOUT)
+            except subprocess.TimeoutExpired:
+                logger.error("%s did not exit %.0f s after SIGINT; killed", self.kind, EXIT_TIMEOUT)
+                self.process.kill()
+                self.process.wait()
+        self._log.close()
+        return self.process.returncode
+
+
+@dataclass
+class PhaseControl:
+    """What a fault injector (a test) can reach while a phase runs."""
+
+    bus: Bus
+    cell: str
+    processes: dict[str, DeviceProcess]
+    watch: _RobotWatch
+    elapsed: float = 0.0  # [s] since every device came up
+
+    @property
+    def mode(self) -> str:
+        return self.watch.mode.mode if self.watch.mode else "starting"
+
+
+Faults = Callable[[PhaseControl], None]
+
+
+@dataclass
+class PhaseResult:
+    name: str
+    figures: dict[str, Any]
+    ended_by: str
+    exit_codes: dict[str, int] = field(default_factory=dict)
+
+
+class _RobotWatch:
+    """The robot's mode and task progress, as the bus tells them."""
+
+    def __init__(self) -> None:
+        self.mode: RobotMode | None = None
+        self.last_task: TaskPoint | None = None
+        self.pen_down_seconds = 0.0
+        self._last_pen: float | None = None
+        self.changed = threading.Event()
+
+    def on_mode(self, message: RobotMode) -> None:
+        if self.mode is None or (message.mode, message.reason) != (
+            self.mode.mode,
+            self.mode.reason,
+        ):
+            logger.info("robot %s%s", message.mode, f": {message.reason}" if message.reason else "")
+        self.mode = message
+        self.changed.set()
+
+    def on_task(self, message: TaskPoint) -> None:
+        if message.pen_down and self._last_pen is not None:
+            self.pen_down_seconds += message.stamp - self._last_pen
+        self._last_pen = message.stamp if message.pen_down else None
+        self.last_task = message
+
+
+def _wait(predicate: Callable[[], bool], timeout: float, poll: float = 0.02) -> bool:
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(poll)
+    return True
+
+
+def run_phase(
+    cell: CellFile,
+    name: str,
+    run_dir: Path,
+    *,
+    use_correction: bool,
+    duration: float | None,
+    progress: bool,
+    interrupted: threading.Event,
+    faults: Faults | None = None,
+) -> PhaseResult:
+    """One run of the cell; `faults(control)`, called every 20–50 ms, lets tests inject
+    failures while it runs."""
+    recording = run_dir / f"{cell.name}-{name}.mcap"
+    processes: dict[str, DeviceProcess] = {}
+    watch = _RobotWatch()
+    ended_by = "?"
+    with Bus(cell.bus.daemon()) as bus:
+        recorder = CellRecorder(bus, cell.name, recording)
+        try:
+            devices = bus.watch_devices(cell.name)
+            bus.subscribe(key(cell.name, "robot", MODE), RobotMode, watch.on_mode)
+            bus.subscribe(key(cell.name, "robot", TASK), TaskPoint, watch.on_task)
+            commands = bus.publisher(key(cell.name, "daemon", COMMAND), Command)
+            for index, kind in enumerate(DEVICE_ORDER, start=1):
+                config = cell.device_config(kind, use_correction=use_correction)
+                args = ["--cell", cell.name, "--config", json.dumps(config)]
+                args += cell.bus.device_args(index)
+                processes[kind] = DeviceProcess(kind, args, run_dir / f"{name}-{kind}.log")
+            for kind, process in processes.items():
+                if not _wait(_up_or_dead(kind, process, devices), UP_TIMEOUT):
+                    raise CellctlError(f"device {kind} did not come up in {UP_TIMEOUT:.0f} s")
+                if not process.alive():
+                    raise CellctlError(
+                        f"device {kind} exited with code {process.process.returncode} "
+                        f"before coming up:\n{process.log_tail()}"
+                    )
+            logger.info("%s: every device up: %s", name, ", ".join(sorted(devices.alive())))
+            control = PhaseControl(bus, cell.name, processes, watch)
+            ended_by = _supervise(
+                cell,
+                control,
+                commands=commands,
+                duration=duration,
+                progress=progress,
+                interrupted=interrupted,
+                faults=faults,
+            )
+            _wait(lambda: False, HOLD_RECORD_S)
+        finally:
+            codes = {kind: p.stop() for kind, p in reversed(processes.items())}
+            recorder.close()
+    for kind, code in codes.items():
+        if code not in (0, -9) and not (kind in processes and ended_by.startswith(f"{kind} ")):
+            logger.warning("%s exited with %s:\n%s", kind, code, processes[kind].log_tail())
+    result = figures(load_arm(_robot_name(cell)), recording, cell.name, cell.X_BW)
+    result["rejected_messages"] = recorder.rejected
+    return PhaseResult(name, result, ended_by, codes)
+
+
+def _up_or_dead(kind: str, process: DeviceProcess, devices: DeviceWatcher) -> Callable[[], bool]:
+    return lambda: kind in devices.alive() or not process.alive()
+
+
+def _robot_name(cell: CellFile) -> str:
+    return str(cell.tables["robot"].get("robot", "crs-a255"))
+
+
+def _supervise(
+    cell: CellFile,
+    control: PhaseControl,
+    *,
+    commands: Any,
+    duration: float | None,
+    progress: bool,
+    interrupted: threading.Event,
+    faults: Faults | None,
+) -> str:
+    processes, watch = control.processes, control.watch
+    started = clock.now()
+    bar = tqdm(total=None, desc=f"{cell.name}", unit="s drawn", disable=not progress, leave=False)
+    asked_stop: str | None = None
+    asked_at = 0.0
+    try:
+        while True:
+            now = clock.now()
+            elapsed = now - started
+            control.elapsed = elapsed
+            if faults is not None:
+                faults(control)
+            mode = watch.mode.mode if watch.mode else "starting"
+            if progress:
+                bar.n = round(watch.pen_down_seconds, 1)
+                bar.set_postfix_str(mode, refresh=True)
+            if mode == "done":
+                return "task done"
+            if mode == "holding":
+                reason = watch.mode.reason if watch.mode else ""
+                return asked_stop or f"safety stop: {reason}"
+            dead = [k for k, p in processes.items() if not p.alive()]
+            if "robot" in dead:
+                return f"robot process exited ({processes['robot'].process.returncode})"
+            if asked_stop is None:
+                if interrupted.is_set():
+                    asked_stop = "interrupted (Ctrl-C)"
+                elif duration is not None and elapsed >= duration:
+                    asked_stop = f"duration {duration:g} s reached"
+                elif mode == "starting" and elapsed > START_TIMEOUT:
+                    asked_stop = f"the robot did not start in {START_TIMEOUT:.0f} s"
+                if asked_stop is not None:
+                    logger.info("stopping the robot: %s", asked_stop)
+                    commands.put(Command(stamp=now, action="stop", source="daemon"))
+                    asked_at = now
+            elif now - asked_at > REST_TIMEOUT:
+                return f"{asked_stop}; the robot did not report rest in {REST_TIMEOUT:.0f} s"
+            elif mode == "starting":
+                return asked_stop
+            watch.changed.wait(0.05)
+            watch.changed.clear()
+    finally:
+        bar.close()

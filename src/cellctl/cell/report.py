@@ -1,0 +1,121 @@
+"""A run's figures, computed from its recording alone.
+
+Tip error: for every `joints` sample of the robot there is a `task` sample with the same stamp
+(the reference point p_P and the pen state). With the pen down, the tip is carried from the
+measured joints through FK into B and through the palette's *true* pose at that stamp,
+X_BP = X_BW · X_WP(stamp) (the plotter's `palette` stream, interpolated), into P; the error is
+its distance to the reference. Neither the estimator nor the calibration enters the figure.
+"""
+
+from __future__ import annotations
+
+import bisect
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cellctl.bus.messages import JointState, PoseSample, RobotMode, Status, TaskPoint
+from cellctl.devices.streams import JOINTS, MODE, PALETTE, STATUS, TASK, pose_matrix
+from cellctl.devices.tracker import interpolate_pose
+from cellctl.geometry import Array, inverse
+from cellctl.recording import read_bus_messages
+from cellctl.robots import Arm
+
+
+@dataclass(frozen=True)
+class TipTrace:
+    t: Array  # (N,) [s] stamps with the pen down
+    tip_P: Array  # (N, 3) [m] measured tip in the true palette frame
+    reference_P: Array  # (N, 3) [m]
+
+    @property
+    def error_mm(self) -> Array:
+        return np.asarray(1e3 * np.linalg.norm(self.tip_P - self.reference_P, axis=1))
+
+
+@dataclass
+class RunRecord:
+    joints: dict[float, JointState]
+    task: dict[float, TaskPoint]
+    palette: list[tuple[float, Array]]  # (stamp, X_WP) in order
+    modes: list[RobotMode]
+    status: dict[str, list[Status]]
+
+
+def read_run(path: Path, cell: str, robot: str = "robot", plotter: str = "plotter") -> RunRecord:
+    record = RunRecord({}, {}, [], [], {})
+    prefix = f"cellctl/{cell}/"
+    for topic, message in read_bus_messages(path):
+        if not topic.startswith(prefix):
+            continue
+        device, _, stream = topic[len(prefix) :].partition("/")
+        if device == robot and stream == JOINTS and isinstance(message, JointState):
+            record.joints[message.stamp] = message
+        elif device == robot and stream == TASK and isinstance(message, TaskPoint):
+            record.task[message.stamp] = message
+        elif device == robot and stream == MODE and isinstance(message, RobotMode):
+            record.modes.append(message)
+        elif device == plotter and stream == PALETTE and isinstance(message, PoseSample):
+            record.palette.append((message.stamp, pose_matrix(message)))
+        elif stream == STATUS and isinstance(message, Status):
+            record.status.setdefault(device, []).append(message)
+    record.palette.sort(key=lambda s: s[0])
+    return record
+
+
+def tip_trace(arm: Arm, record: RunRecord, X_BW: Array) -> TipTrace:
+    stamps = [s for s in sorted(record.joints) if s in record.task and record.task[s].pen_down]
+    truth_t = [s for s, _ in record.palette]
+    keep, X_BP = [], []
+    for s in stamps:
+        i = bisect.bisect_right(truth_t, s)
+        if i == 0 or i == len(truth_t):
+            continue  # outside the truth's span: no honest figure there
+        (t0, X0), (t1, X1) = record.palette[i - 1], record.palette[i]
+        keep.append(s)
+        X_BP.append(X_BW @ interpolate_pose(s, t0, X0, t1, X1))
+    if not keep:
+        return TipTrace(np.empty(0), np.empty((0, 3)), np.empty((0, 3)))
+    q = np.array([record.joints[s].q for s in keep])
+    tips_B = arm.fk(q)[:, :3, 3]
+    tip_P = np.array([(inverse(X) @ np.r_[p, 1.0])[:3] for X, p in zip(X_BP, tips_B, strict=True)])
+    reference = np.array([record.task[s].p_P for s in keep])
+    return TipTrace(np.array(keep), tip_P, reference)
+
+
+def stops(modes: Iterable[RobotMode]) -> list[dict[str, Any]]:
+    """Each stop: why, when it began, and how long the arm took to come to rest."""
+    found: list[dict[str, Any]] = []
+    previous = None
+    for m in modes:
+        if previous is not None and m.mode == previous.mode:
+            continue
+        if m.mode == "stopping":
+            found.append({"reason": m.reason, "began": m.stamp, "at_rest_after_s": None})
+        elif m.mode in ("holding", "done") and found and found[-1]["at_rest_after_s"] is None:
+            found[-1]["at_rest_after_s"] = m.stamp - found[-1]["began"]
+            found[-1]["ended_in"] = m.mode
+        previous = m
+    return found
+
+
+def figures(arm: Arm, path: Path, cell: str, X_BW: Array) -> dict[str, Any]:
+    record = read_run(path, cell)
+    trace = tip_trace(arm, record, X_BW)
+    e = trace.error_mm
+    rates = {d: s[-1].rate_hz for d, s in record.status.items() if s}
+    drawn = float(trace.t[-1] - trace.t[0]) if len(trace.t) else 0.0
+    return {
+        "tip_error_rms_mm": float(np.sqrt(np.mean(e**2))) if len(e) else None,
+        "tip_error_max_mm": float(e.max()) if len(e) else None,
+        "tip_error_p95_mm": float(np.percentile(e, 95)) if len(e) else None,
+        "pen_down_samples": len(e),
+        "pen_down_seconds": drawn,
+        "final_mode": record.modes[-1].mode if record.modes else None,
+        "stops": stops(record.modes),
+        "device_rates_hz": rates,
+        "recording": str(path),
+    }

@@ -1,0 +1,102 @@
+"""A whole `cellctl run`: check the task, make sure the tracker is calibrated, run the phases,
+write the report."""
+
+from __future__ import annotations
+
+import json
+import logging
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from cellctl.cell.calibrate import ensure_calibration
+from cellctl.cell.config import CellFile
+from cellctl.cell.daemon import Faults, run_phase
+from cellctl.errors import ConfigError
+from cellctl.robots import load_arm
+from cellctl.tasks import check_task, load_task, palette_poses
+
+logger = logging.getLogger("cellctl.cell")
+
+CHECK_POSES = 240  # palette poses sampled over its motion for the pre-motion check
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    duration: float | None = None  # [s] per phase; None: the task's own end
+    report: Path | None = None
+    run_dir: Path = Path("runs")
+    progress: bool = True
+    compare_uncorrected: bool | None = None  # None: as the cell file says
+
+
+def check_before_motion(cell: CellFile) -> dict[str, Any]:
+    """Refuse a task that would leave the reachable space under any palette pose of the
+    plotter's program (UnreachableError names the point and the reason)."""
+    arm = load_arm(str(cell.tables["robot"].get("robot", "crs-a255")))
+    path = load_task(cell.task).timed()
+    motion = cell.motion
+    span = max(path.duration + 15.0, 60.0)  # the approach and a margin: the palette keeps moving
+    started = time.perf_counter()
+    check_task(arm, path, palette_poses(cell.X_BW, motion, span, CHECK_POSES))
+    return {
+        "task": str(cell.task),
+        "task_duration_s": path.duration,
+        "checked_poses": CHECK_POSES,
+        "check_seconds": time.perf_counter() - started,
+    }
+
+
+def run_cell(
+    cell: CellFile,
+    options: RunOptions,
+    interrupted: threading.Event | None = None,
+    *,
+    faults: Faults | None = None,
+) -> dict[str, Any]:
+    """Run the cell (and its uncorrected twin if asked) and return the report."""
+    stop = interrupted or threading.Event()
+    options.run_dir.mkdir(parents=True, exist_ok=True)
+    report: dict[str, Any] = {"cell": cell.name, "cell_file": str(cell.path)}
+    report["task"] = check_before_motion(cell)
+    report["calibration"] = ensure_calibration(cell, progress=options.progress)
+    phases = [("calibrated", True)]
+    compare = (
+        cell.compare_uncorrected
+        if options.compare_uncorrected is None
+        else options.compare_uncorrected
+    )
+    if compare and cell.calibration is not None:
+        phases.append(("uncorrected", False))
+    duration = options.duration if options.duration is not None else cell.duration
+    for name, use_correction in phases:
+        if stop.is_set():
+            break
+        result = run_phase(
+            cell,
+            name,
+            options.run_dir,
+            use_correction=use_correction,
+            duration=duration,
+            progress=options.progress,
+            interrupted=stop,
+            faults=faults,
+        )
+        figures = {"ended_by": result.ended_by, "exit_codes": result.exit_codes, **result.figures}
+        if name == "calibrated":
+            report.update(figures)
+        else:
+            report[name] = figures
+    if options.report is not None:
+        write_report(report, options.report)
+    return report
+
+
+def write_report(report: dict[str, Any], path: Path) -> None:
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(report, indent=2) + "\n")
+    except OSError as error:
+        raise ConfigError(f"{path}: cannot write the report: {error.strerror}") from None

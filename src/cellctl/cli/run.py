@@ -1,0 +1,78 @@
+"""`cellctl run CELL.toml`: run a cell, every device its own process on Zenoh.
+
+    cellctl run cells/fixtureless.toml --headless --report r.json
+
+Exit codes: 0 the task ran to its end; 1 the run ended otherwise (a safety stop, the duration,
+Ctrl-C); 2 the cell or its task was refused before any motion.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import sys
+import threading
+from pathlib import Path
+from typing import Any
+
+from cellctl.cell.config import load_cell
+from cellctl.cell.run import RunOptions, run_cell
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser("run", help="run a cell: devices as processes on Zenoh, recorded")
+    p.add_argument("cell", type=Path, help="cell file, e.g. cells/fixtureless.toml")
+    p.add_argument("--headless", action="store_true", help="no viewer (the default for now)")
+    p.add_argument("--duration", type=float, default=None, help="[s] stop each phase after this")
+    p.add_argument("--task", type=Path, default=None, help="task file instead of the cell's")
+    p.add_argument("--report", type=Path, default=None, help="write the run report (JSON)")
+    p.add_argument("--run-dir", type=Path, default=Path("runs"), help="recordings and logs")
+    p.add_argument("--port", type=int, default=None, help="bus base port instead of the cell's")
+    p.add_argument(
+        "--compare-uncorrected",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="also run without the field correction (default: as the cell file says)",
+    )
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(run=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    logging.basicConfig(level=logging.INFO, format="cellctl: %(message)s")
+    cell = load_cell(args.cell)
+    if args.task is not None:
+        cell = cell.with_task(args.task.resolve())
+    if args.port is not None:
+        cell = cell.with_port(args.port)
+    interrupted = threading.Event()
+    signal.signal(signal.SIGINT, lambda *_: interrupted.set())  # stop cleanly, robot at rest
+    signal.signal(signal.SIGTERM, lambda *_: interrupted.set())
+    options = RunOptions(
+        duration=args.duration,
+        report=args.report,
+        run_dir=args.run_dir,
+        progress=not args.no_progress and sys.stderr.isatty(),
+        compare_uncorrected=args.compare_uncorrected,
+    )
+    report = run_cell(cell, options, interrupted)
+    _summary(report)
+    return 0 if report.get("ended_by") == "task done" else 1
+
+
+def _summary(report: dict[str, Any]) -> None:
+    def line(name: str, figures: dict[str, Any]) -> str:
+        rms, peak = figures.get("tip_error_rms_mm"), figures.get("tip_error_max_mm")
+        drawn = (
+            "no pen-down samples"
+            if rms is None
+            else f"tip error {rms:.3f} mm RMS, {peak:.3f} mm max"
+        )
+        ended, recording = figures.get("ended_by"), figures.get("recording")
+        return f"{name}: {drawn}; ended by {ended}; recording {recording}"
+
+    print(line(report["cell"], report))
+    for name in ("uncorrected",):
+        if name in report:
+            print(line(f"{report['cell']} ({name})", report[name]))

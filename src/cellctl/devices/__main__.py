@@ -1,0 +1,78 @@
+"""Run one device as its own process:
+
+    python -m cellctl.devices robot|plotter|tracker --cell NAME --config JSON \
+        [--listen EP]... [--connect EP]... [--mode peer|client] [--duration S]
+
+The cell daemon starts each device this way; the JSON is the device's table of the cell file.
+Exit codes: 0 left in a safe state, 1 could not reach one, 2 bad configuration.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+from cellctl.bus.config import BusConfig
+from cellctl.devices.runner import Device, run_device
+from cellctl.errors import CellctlError, ConfigError
+
+
+def _robot(data: Mapping[str, Any]) -> Device:
+    from cellctl.devices.robot import RobotDevice, RobotDeviceConfig
+
+    return RobotDevice(RobotDeviceConfig.from_mapping(data, "robot"))
+
+
+def _plotter(data: Mapping[str, Any]) -> Device:
+    from cellctl.devices.plotter import PlotterDevice, PlotterDeviceConfig
+
+    return PlotterDevice(PlotterDeviceConfig.from_mapping(data, "plotter"))
+
+
+def _tracker(data: Mapping[str, Any]) -> Device:
+    from cellctl.devices.tracker import TrackerDevice, TrackerDeviceConfig
+
+    return TrackerDevice(TrackerDeviceConfig.from_mapping(data, "tracker"))
+
+
+KINDS: dict[str, Callable[[Mapping[str, Any]], Device]] = {
+    "robot": _robot,
+    "plotter": _plotter,
+    "tracker": _tracker,
+}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m cellctl.devices", description=__doc__)
+    parser.add_argument("kind", choices=sorted(KINDS))
+    parser.add_argument("--cell", required=True)
+    parser.add_argument("--config", default="{}", help="the device's settings as JSON")
+    parser.add_argument("--listen", action="append", default=[])
+    parser.add_argument("--connect", action="append", default=[])
+    parser.add_argument("--mode", default="peer", choices=("peer", "client"))
+    parser.add_argument("--duration", type=float, default=None, help="[s] then stop")
+    args = parser.parse_args(argv)
+    logging.basicConfig(
+        level=logging.INFO, format=f"%(asctime)s {args.kind}: %(levelname)s %(message)s"
+    )
+    try:
+        data = json.loads(args.config)
+        if not isinstance(data, dict):
+            raise ConfigError("--config: not a JSON object")
+        device = KINDS[args.kind](data)
+        bus = BusConfig(mode=args.mode, listen=tuple(args.listen), connect=tuple(args.connect))
+    except json.JSONDecodeError as error:
+        logging.error("--config is not JSON: %s", error)
+        return 2
+    except CellctlError as error:
+        logging.error("%s", error)
+        return 2
+    return run_device(device, bus, args.cell, duration=args.duration)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

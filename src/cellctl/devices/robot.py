@@ -1,0 +1,259 @@
+"""The robot device, simulated: the arm plant and PD servo drawing a workpiece-frame task on the
+tracked palette, with its safety stops built in.
+
+Inputs: the tracker's `pose` stream (X_SR), `estop` from anyone in the cell, `command` (start,
+pause, resume, stop), and the liveliness of the devices it depends on. Outputs: `joints`
+(measured q, commanded τ, setpoint), `task` (the reference tip point in P, pen state) at
+`publish_hz`, `palette_estimate` (X_BP̂) at a tenth of that, and `mode` on every change and
+once a second.
+
+Safety (each leads to a controlled stop, then hold; `mode` carries the reason):
+- the tracker stream is stale: no sample arrived for `stale_periods` tracker periods, or the
+  newest stamp is older than that plus the latency budget (checked every servo tick);
+- a device the robot depends on withdrew its liveliness token (its process died);
+- an `EStop` message on any device's `estop` stream;
+- the task cannot be followed (an unreachable target, a refused setpoint).
+Joint, speed and torque limits are enforced in the servo itself. Malformed messages are
+rejected by the bus layer and never reach the core.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections import deque
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cellctl.bus import clock
+from cellctl.bus.keys import key
+from cellctl.bus.messages import Command, EStop, JointState, PoseSample, RobotMode, TaskPoint
+from cellctl.bus.session import Bus, DeviceEvent, Publisher
+from cellctl.bus.watchdog import StreamWatchdog
+from cellctl.control.arm_loop import ArmLoopConfig
+from cellctl.devices.config import frame_from_mapping, known_fields
+from cellctl.devices.robot_core import RobotCore, TaskPath, default_home
+from cellctl.devices.streams import (
+    COMMAND,
+    ESTOP,
+    JOINTS,
+    MODE,
+    PALETTE_ESTIMATE,
+    POSE,
+    TASK,
+    pose_matrix,
+    pose_message,
+)
+from cellctl.errors import ConfigError
+from cellctl.geometry import Array
+from cellctl.robots import load_arm
+
+logger = logging.getLogger("cellctl.devices.robot")
+
+MODE_PERIOD = 1.0  # [s] between repeated mode messages
+LATE_WARNING_S = 0.01  # [s] behind the wall clock: logged (the plant then catches up in bulk)
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotDeviceConfig:
+    name: str = "robot"
+    robot: str = "crs-a255"  # robot file in robots/
+    task: str = ""  # task file (TOML); required
+    rate_hz: float = 1000.0  # [Hz] servo rate
+    setpoint_rate_hz: float = 500.0  # [Hz] estimator, IK and ruckig rate (divides rate_hz)
+    publish_hz: float = 250.0  # [Hz] of the joints and task streams
+    bandwidth_hz: float = 15.0  # [Hz] PD placement per joint
+    tracker: str = "tracker"  # device whose `pose` stream is X_SR
+    tracker_rate_hz: float = 120.0  # [Hz] expected sample rate (for the watchdog)
+    tracker_latency_s: float = 0.008  # [s] budget: sensor latency plus the bus
+    stale_periods: float = 3.0  # tracker periods without a sample before a stop
+    depends_on: tuple[str, ...] = ("tracker", "plotter")  # a device going down stops the robot
+    X_BS: Array = field(default_factory=lambda: np.eye(4))  # [m] the source in B, as calibrated
+    X_RP: Array = field(default_factory=lambda: np.eye(4))  # [m] the palette in R
+    calibration: str = ""  # calibration file: X_BS and the field correction ("" none)
+    use_correction: bool = True  # apply the calibration's field correction
+    autostart: bool = True  # start the task as soon as the tracker has warmed up
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, Any], where: str) -> RobotDeviceConfig:
+        known_fields(cls, data, where)
+        values = dict(data)
+        for name in ("X_BS", "X_RP"):
+            if name in values:
+                values[name] = frame_from_mapping(values[name], f"{where}.{name}")
+        if "depends_on" in values:
+            values["depends_on"] = tuple(values["depends_on"])
+        config = cls(**values)
+        if not config.task:
+            raise ConfigError(f"{where}.task: a robot needs a task file")
+        for name in ("rate_hz", "setpoint_rate_hz", "publish_hz", "tracker_rate_hz", "stale_periods"):
+            if not getattr(config, name) > 0:
+                raise ConfigError(f"{where}.{name}: must be positive")
+        return config
+
+
+def load_task_path(path: str) -> TaskPath:
+    from cellctl.tasks import load_task
+
+    return load_task(Path(path)).timed()
+
+
+class RobotDevice:
+    """A simulated arm on the bus."""
+
+    def __init__(self, config: RobotDeviceConfig, task: TaskPath | None = None) -> None:
+        self.config = c = config
+        self.name = c.name
+        arm = load_arm(c.robot)
+        X_BS, correct = c.X_BS, None
+        if c.calibration:
+            from cellctl.calibration.tracker import load_calibration
+
+            calibration = load_calibration(Path(c.calibration))
+            X_BS = calibration.X_BS
+            if c.use_correction and calibration.correction is not None:
+                correct = calibration.correction.correct
+        self.core = RobotCore(
+            arm,
+            task if task is not None else load_task_path(c.task),
+            X_BS=X_BS,
+            X_RP=c.X_RP,
+            q_home=default_home(arm),
+            loop=ArmLoopConfig(
+                rate_hz=c.rate_hz,
+                setpoint_rate_hz=c.setpoint_rate_hz,
+                bandwidth_hz=c.bandwidth_hz,
+            ),
+            correct=correct,
+        )
+        self.period = self.core.dt
+        self._publish_every = max(1, round(c.setpoint_rate_hz / c.publish_hz))
+        self._samples: deque[tuple[float, PoseSample]] = deque()  # (arrival, sample)
+        period = 1.0 / c.tracker_rate_hz
+        self._watchdog = StreamWatchdog(
+            f"{c.tracker}/{POSE}", period, n_periods=c.stale_periods, latency=c.tracker_latency_s
+        )
+        self.late_ticks = 0
+        self._events: deque[str] = deque()  # stop reasons from bus threads
+        self._commands: deque[str] = deque()
+        self._lock = threading.Lock()
+        self._t = 0.0
+        self._ticks = 0
+        self._last_mode: tuple[str, str] | None = None
+        self._next_mode = 0.0
+        self._pub: dict[str, Publisher[Any]] = {}
+        self._seen_up: set[str] = set()
+
+    # -- bus side (callbacks run on zenoh's subscriber threads) -----------------------------
+    def attach(self, bus: Bus, cell: str, now: float) -> None:
+        c = self.config
+        self._pub = {
+            JOINTS: bus.publisher(key(cell, self.name, JOINTS), JointState),
+            TASK: bus.publisher(key(cell, self.name, TASK), TaskPoint),
+            MODE: bus.publisher(key(cell, self.name, MODE), RobotMode),
+            PALETTE_ESTIMATE: bus.publisher(key(cell, self.name, PALETTE_ESTIMATE), PoseSample),
+        }
+        bus.subscribe(key(cell, c.tracker, POSE), PoseSample, self._on_pose)
+        bus.subscribe(f"cellctl/{cell}/*/{ESTOP}", EStop, self._on_estop)
+        bus.subscribe(f"cellctl/{cell}/*/{COMMAND}", Command, self._on_command)
+        bus.watch_devices(cell, self._on_device)
+        self._t = now
+        if c.autostart:
+            self.core.start()
+
+    def _on_pose(self, message: PoseSample) -> None:
+        self._samples.append((clock.now(), message))
+
+    def _on_estop(self, message: EStop) -> None:
+        self._events.append(f"e-stop: {message.reason}")
+
+    def _on_command(self, message: Command) -> None:
+        self._commands.append(message.action)
+
+    def _on_device(self, event: DeviceEvent) -> None:
+        if event.device not in self.config.depends_on:
+            return
+        if event.up:
+            self._seen_up.add(event.device)
+        elif event.device in self._seen_up:
+            self._events.append(f"device {event.device} down (its liveliness token is gone)")
+
+    # -- the loop ---------------------------------------------------------------------------
+    def update(self, now: float) -> None:
+        behind = now - self._t
+        if behind > LATE_WARNING_S:
+            self.late_ticks += 1
+            if self.late_ticks <= 5 or self.late_ticks % 100 == 0:
+                logger.warning("%.1f ms behind the clock (#%d)", 1e3 * behind, self.late_ticks)
+        while self._t + self.period <= now:  # the plant keeps pace with the wall clock
+            self._t += self.period
+            self._tick(self._t)
+
+    def _tick(self, t: float) -> None:
+        core = self.core
+        while self._samples and self._samples[0][0] <= t:
+            arrival, sample = self._samples.popleft()
+            self._watchdog.feed(sample.stamp, arrival)
+            core.tracker_sample(sample.stamp, pose_matrix(sample))
+        while self._events:
+            core.stop(self._events.popleft())
+        while self._commands:
+            self._command(self._commands.popleft())
+        if core.mode == "running":
+            health = self._watchdog.check(t)
+            if health.stale:
+                core.stop(f"tracker stale: {health.reason}")
+        tick = core.tick(t)
+        self._ticks += 1
+        if self._ticks % self._publish_every == 0:
+            self._publish(tick)
+        self._publish_mode(t)
+
+    def _command(self, action: str) -> None:
+        if action == "start":
+            self.core.start()
+        elif action in ("stop", "pause"):
+            self.core.stop(f"{action} asked")
+        else:
+            logger.warning("command %r is not supported by this robot yet; ignored", action)
+
+    def _publish(self, tick: Any) -> None:
+        arm = tick.arm
+        self._pub[JOINTS].put(
+            JointState(
+                stamp=tick.t,
+                q=tuple(arm.q_measured.tolist()),
+                tau=tuple(arm.servo.tau.tolist()),
+                q_ref=tuple(arm.setpoint.q.tolist()),
+                v_ref=tuple(arm.setpoint.v.tolist()),
+            )
+        )
+        p = tick.reference.p_P
+        self._pub[TASK].put(
+            TaskPoint(
+                stamp=tick.t,
+                p_P=(float(p[0]), float(p[1]), float(p[2])),
+                pen_down=bool(tick.reference.pen_down) and tick.mode == "running",
+            )
+        )
+        if self._ticks % (10 * self._publish_every) == 0 and self.core.estimator.last_stamp:
+            self._pub[PALETTE_ESTIMATE].put(pose_message(tick.t, self.core.X_BP(tick.t), "B", "P"))
+
+    def _publish_mode(self, t: float) -> None:
+        state = (self.core.mode, self.core.reason)
+        if state != self._last_mode or t >= self._next_mode:
+            self._pub[MODE].put(RobotMode(stamp=t, mode=state[0], reason=state[1]))
+            self._last_mode, self._next_mode = state, t + MODE_PERIOD
+
+    def finished(self) -> bool:
+        return False  # done means holding at rest until the cell lets it go
+
+    def shutdown(self, now: float) -> bool:
+        """Asked to leave: bring the arm to rest first."""
+        self.core.stop("shutdown asked")
+        self.update(now)
+        return self.core.mode in ("holding", "done", "starting")

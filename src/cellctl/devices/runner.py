@@ -1,0 +1,104 @@
+"""Running one device as its own process on the bus, paced by the wall clock.
+
+A device is written once against a small interface (`Device`): `attach` declares its publishers
+and subscriptions, `update(now)` does one period's work for the cell-clock time `now`, and
+`shutdown(now)` is called every period after a stop was asked for until it says the device is
+safe to leave (the robot first brings itself to rest). `run_device` owns the loop, the liveliness
+token, the 1 Hz status heartbeat and the signals.
+
+Pacing: each period the loop sleeps until the next period's start, then calls `update` with the
+current time. A late wake-up is not made up for by the runner: a device whose physics must keep
+pace with the wall clock (the robot, the plotter) steps itself as many times as `now` needs.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from typing import Protocol
+
+from cellctl.bus import clock
+from cellctl.bus.config import BusConfig
+from cellctl.bus.keys import key
+from cellctl.bus.messages import Status
+from cellctl.bus.session import Bus
+from cellctl.bus.shutdown import stop_on_signals
+from cellctl.devices.streams import STATUS
+
+logger = logging.getLogger("cellctl.devices")
+
+STATUS_PERIOD = 1.0  # [s] between heartbeats
+SHUTDOWN_TIMEOUT = 10.0  # [s] a device that cannot reach a safe state by then is left anyway
+
+
+class Device(Protocol):
+    name: str  # the device's part of the bus keys
+    period: float  # [s] its loop period
+
+    def attach(self, bus: Bus, cell: str, now: float) -> None:
+        """Declare publishers and subscriptions; `now` is the cell clock at start."""
+
+    def update(self, now: float) -> None:
+        """One period's work at cell-clock time `now` [s]."""
+
+    def finished(self) -> bool:
+        """Whether the device has nothing more to do and may exit by itself."""
+
+    def shutdown(self, now: float) -> bool:
+        """Called each period once a stop is asked for; True when safe to exit."""
+
+
+def run_device(
+    device: Device,
+    bus_config: BusConfig,
+    cell: str,
+    *,
+    stop: threading.Event | None = None,
+    duration: float | None = None,
+) -> int:
+    """Run `device` until signalled (SIGTERM/SIGINT), `stop` is set, `duration` [s] passes, or it
+    finishes; return the exit code (0: left in a safe state)."""
+    with stop_on_signals() as signalled, Bus(bus_config) as bus:
+        asked = stop or threading.Event()
+        start = clock.now()
+        device.attach(bus, cell, start)
+        status = bus.publisher(key(cell, device.name, STATUS), Status)
+        bus.declare_alive(cell, device.name)
+        logger.info("%s: up (period %.4g s)", device.name, device.period)
+        ticks, next_status = 0, start
+        next_tick = start
+        stopping_since: float | None = None
+        while True:
+            now = clock.now()
+            wants_stop = (
+                signalled.is_set()
+                or asked.is_set()
+                or (duration is not None and now - start >= duration)
+            )
+            if wants_stop and stopping_since is None:
+                stopping_since = now
+                logger.info("%s: stop asked; bringing the device to a safe state", device.name)
+            if stopping_since is not None:
+                if device.shutdown(now):
+                    break
+                if now - stopping_since > SHUTDOWN_TIMEOUT:
+                    logger.error("%s: no safe state after %.0f s; leaving", device.name, now)
+                    return 1
+            else:
+                device.update(now)
+                if device.finished():
+                    logger.info("%s: finished", device.name)
+                    break
+            ticks += 1
+            if now >= next_status:
+                elapsed = now - start
+                status.put(Status(stamp=now, alive=True, rate_hz=ticks / elapsed if elapsed else 0))
+                next_status += STATUS_PERIOD
+            next_tick += device.period
+            delay = next_tick - clock.now()
+            if delay > 0.0:
+                signalled.wait(delay)
+            else:
+                next_tick = clock.now()  # overrun: start the next period now, don't burst
+        logger.info("%s: down after %d periods", device.name, ticks)
+    return 0

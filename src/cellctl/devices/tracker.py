@@ -1,0 +1,150 @@
+"""The tracker device, simulated: the receiver R rides on the palette; each sample is the pose
+the device would report, published when it would arrive.
+
+In simulation the tracker needs the palette's true pose: it listens to the plotter's `palette`
+stream (X_WP, simulation only) and carries it into the source frame through the cell's true
+geometry, X_SR = X_BS⁻¹ · X_BW · X_WP · X_RP⁻¹. A sample taken at stamp t waits until the truth
+at t is known (the plotter publishes every 2 ms), is measured by the sensor model (a Fastrak-like
+`SimulatedTracker` or an `SimulatedLPS`), and is published at t + latency, stamped t. When the
+plotter stops, the truth stops and so do the samples: the robot's watchdog sees a stale stream.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import deque
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from cellctl.bus.keys import key
+from cellctl.bus.messages import PoseSample
+from cellctl.bus.session import Bus, Publisher
+from cellctl.devices.config import frame_from_mapping, known_fields
+from cellctl.devices.streams import PALETTE, POSE, pose_matrix, pose_message
+from cellctl.errors import ConfigError
+from cellctl.geometry import Array, inverse, so3_exp, so3_log, transform
+from cellctl.sensors.tracker import SimulatedTracker, TrackerSample, TrackerSpec
+
+logger = logging.getLogger("cellctl.devices.tracker")
+
+SENSORS = ("fastrak-sim", "lps-sim")
+TRUTH_KEPT = 200  # plotter truth samples kept for interpolation (0.4 s at 500 Hz)
+
+
+class SensorModel(Protocol):
+    period: float
+
+    def measure(self, stamp: float, X_SR_true: Array) -> TrackerSample | None: ...
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrackerDeviceConfig:
+    name: str = "tracker"
+    sensor: str = "fastrak-sim"
+    plotter: str = "plotter"  # whose `palette` stream is the truth
+    spec: Mapping[str, Any] = field(default_factory=dict)  # TrackerSpec (or LPS spec) fields
+    X_BS: Array = field(default_factory=lambda: np.eye(4))  # [m] true source pose in B
+    X_BW: Array = field(default_factory=lambda: np.eye(4))  # [m] true plotter frame in B
+    X_RP: Array = field(default_factory=lambda: np.eye(4))  # [m] palette in the receiver frame
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, Any], where: str) -> TrackerDeviceConfig:
+        known_fields(cls, data, where)
+        frames = {
+            name: frame_from_mapping(data[name], f"{where}.{name}")
+            for name in ("X_BS", "X_BW", "X_RP")
+            if name in data
+        }
+        config = cls(**{**data, **frames})
+        if config.sensor not in SENSORS:
+            raise ConfigError(f"{where}.sensor: {config.sensor!r}; known: {', '.join(SENSORS)}")
+        return config
+
+
+def sensor_model(config: TrackerDeviceConfig, where: str = "tracker") -> SensorModel:
+    """The sensor model the config names, its spec validated."""
+    spec = dict(config.spec)
+    try:
+        if config.sensor == "lps-sim":
+            from cellctl.sensors.lps import LpsSpec, SimulatedLps
+
+            return SimulatedLps(LpsSpec(**spec))
+        for name in ("volume_center_S", "volume_half_size"):
+            if name in spec:
+                spec[name] = tuple(spec[name])
+        return SimulatedTracker(TrackerSpec(**spec))
+    except TypeError as error:
+        raise ConfigError(f"{where}.spec: {error}") from None
+
+
+def interpolate_pose(t: float, t0: float, X0: Array, t1: float, X1: Array) -> Array:
+    """X(t) between two stamped poses: linear in position, geodesic in rotation."""
+    s = 0.0 if t1 <= t0 else (t - t0) / (t1 - t0)
+    R0 = X0[:3, :3]
+    dR = so3_exp(s * so3_log(R0.T @ X1[:3, :3]))
+    return transform(R0 @ dR, X0[:3, 3] + s * (X1[:3, 3] - X0[:3, 3]))
+
+
+class TrackerDevice:
+    """A simulated tracker on the bus."""
+
+    def __init__(self, config: TrackerDeviceConfig) -> None:
+        self.config = config
+        self.name = config.name
+        self.sensor = sensor_model(config)
+        self.period = 0.001  # [s] checked every 1 ms; samples go out at the sensor's own rate
+        self._X_SW = inverse(config.X_BS) @ config.X_BW
+        self._X_PR = inverse(config.X_RP)
+        self._truth: deque[tuple[float, Array]] = deque(maxlen=TRUTH_KEPT)
+        self._next_stamp: float | None = None
+        self._pending: deque[TrackerSample] = deque()
+        self._publisher: Publisher[PoseSample] | None = None
+        self.published = 0
+
+    def attach(self, bus: Bus, cell: str, now: float) -> None:
+        self._publisher = bus.publisher(key(cell, self.name, POSE), PoseSample)
+        bus.subscribe(key(cell, self.config.plotter, PALETTE), PoseSample, self._on_truth)
+
+    def _on_truth(self, message: PoseSample) -> None:
+        self._truth.append((message.stamp, pose_matrix(message)))
+
+    def _truth_at(self, t: float) -> Array | None:
+        """X_WP at t, if the truth brackets t (None: not known yet, or too old to keep)."""
+        truth = list(self._truth)  # a snapshot: the subscriber thread appends meanwhile
+        if len(truth) < 2 or truth[-1][0] < t or truth[0][0] > t:
+            return None
+        for (t0, X0), (t1, X1) in zip(truth[-2::-1], truth[:0:-1], strict=True):
+            if t0 <= t:
+                return interpolate_pose(t, t0, X0, t1, X1)
+        return None
+
+    def update(self, now: float) -> None:
+        if self._next_stamp is None:
+            if not self._truth:
+                return
+            self._next_stamp = self._truth[-1][0]  # start sampling where the truth starts
+        while self._next_stamp <= now:
+            X_WP = self._truth_at(self._next_stamp)
+            if X_WP is None:
+                if self._truth and self._truth[-1][0] >= self._next_stamp:
+                    self._next_stamp += self.sensor.period  # a hole in the truth: skip it
+                    continue
+                break  # the truth is not there yet: wait for it
+            sample = self.sensor.measure(self._next_stamp, self._X_SW @ X_WP @ self._X_PR)
+            if sample is not None:  # an LPS can lose its line of sight
+                self._pending.append(sample)
+            self._next_stamp += self.sensor.period
+        assert self._publisher is not None
+        while self._pending and self._pending[0].available <= now:
+            sample = self._pending.popleft()
+            self._publisher.put(pose_message(sample.stamp, sample.X_SR, "S", "R"))
+            self.published += 1
+
+    def finished(self) -> bool:
+        return False
+
+    def shutdown(self, now: float) -> bool:
+        return True

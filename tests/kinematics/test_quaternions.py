@@ -1,0 +1,32 @@
+"""Quaternion ↔ rotation matrix: round trips, against pinocchio, near the 180° turns where the
+trace-based formula alone loses precision."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from cellctl.geometry import quaternion_from_rotation, rotation_from_quaternion, so3_exp
+
+
+def random_rotations(n: int, seed: int = 3) -> list[np.ndarray]:
+    rng = np.random.default_rng(seed)
+    rotations = [so3_exp(w) for w in rng.normal(scale=2.0, size=(n, 3))]
+    for axis in np.eye(3):  # half turns about each axis and about a diagonal: trace = -1
+        rotations.append(so3_exp(np.pi * axis))
+        rotations.append(so3_exp((np.pi - 1e-9) * axis))
+    rotations.append(so3_exp(np.pi * np.ones(3) / np.sqrt(3)))
+    return rotations
+
+
+@pytest.mark.parametrize("R", random_rotations(40))
+def test_round_trip_and_pinocchio_agree(R: np.ndarray) -> None:
+    q = np.array(quaternion_from_rotation(R))
+    assert abs(np.linalg.norm(q) - 1.0) < 1e-14
+    assert q[3] >= 0.0
+    np.testing.assert_allclose(rotation_from_quaternion(q), R, atol=1e-14)
+    ref = pin.Quaternion(R).coeffs()  # x, y, z, w
+    ref = ref if ref[3] >= 0 else -ref
+    if abs(q[3]) > 1e-6:  # at exactly w = 0 both signs are the same rotation
+        np.testing.assert_allclose(q, ref, atol=1e-13)
