@@ -82,11 +82,13 @@ def _reason(arm: Arm, X_BT: Array, q: Array, margin: float) -> tuple[Unreachable
     for b in np.flatnonzero(~np.isnan(q[:, 0])):
         j = int(np.nanargmin(slack[b]))
         parts.append(
-            f"{BRANCHES[b]}: joint {j + 1} at {math.degrees(q[b, j]):.1f}° is "
+            f"{BRANCHES[b]}: joint {j + 1} at {math.degrees(q[b, j]):.1f}°, "
             f"{math.degrees(slack[b, j]):.2f}° from its limit"
         )
+    if not parts:  # the single-target IK accepts what the batch refused, right at a limit
+        parts.append("the batched IK finds none within the limits")
     return UnreachableReason.JOINT_LIMITS, (
-        f"every solution is within the {math.degrees(margin):.1f}° joint-limit margin ("
+        f"no solution keeps the {math.degrees(margin):.1f}° margin inside every joint limit ("
         + "; ".join(parts)
         + ")"
     )

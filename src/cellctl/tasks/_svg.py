@@ -122,7 +122,7 @@ def parse_path(d: str) -> list[list[Curve]]:
     while not sc.done():
         new = sc.command()
         if new is None:
-            if cmd is None or cmd in "Zz":
+            if cmd is None or cmd in "Zz" or not sc.has_number():
                 raise PathError(f"expected a command at character {sc.i}, found {d[sc.i]!r}")
             new = {"M": "L", "m": "l"}.get(cmd, cmd)  # implicit repeat; after M it is L
         elif cmd is None and new not in "Mm":
