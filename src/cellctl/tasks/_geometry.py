@@ -180,6 +180,8 @@ def task_runs(task: Task) -> list[Run]:
     runs: list[Run] = []
     for chain in chains:
         draws = _draw_runs(_pieces(chain, task), task)
+        if not draws:  # a chain shorter than a nanometre (an SVG speck scaled down): nothing
+            continue
         start, end = draws[0].p[0], draws[-1].p[-1]
         if runs:
             travel = _straight("travel", task.travel_speed, runs[-1].p[-1], start + up)
