@@ -303,9 +303,16 @@ def _wrap(angle: float) -> float:
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
+_EYE = np.eye(4)
+
+
 def _pose(x: float, y: float, th: float) -> Array:
+    """(4, 4) transform(rot_z(th), (x, y, 0)), filled into a copy of I (half the cost)."""
     c, s = math.cos(th), math.sin(th)
-    return np.array([[c, -s, 0.0, x], [s, c, 0.0, y], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+    X = _EYE.copy()
+    X[0, 0], X[0, 1], X[0, 3] = c, -s, x
+    X[1, 0], X[1, 1], X[1, 3] = s, c, y
+    return X
 
 
 class _ServoState:
@@ -345,7 +352,7 @@ class PlotterPlant:
     `program` is a `PaletteMotion` (exact derivatives, cheap) or any object with X_WP(t)
     (differentiated numerically). The axes start on the program at `t0` [s], at its position
     and velocity (a running start: no start-up transient). Without the rotation stage a
-    PaletteMotion that turns is refused.
+    PaletteMotion that turns is refused (another program's rotation is not followed: θ stays 0).
     """
 
     def __init__(
