@@ -7,13 +7,13 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
 import subprocess
 import sys
 from pathlib import Path
 from typing import Any
 
 import pytest
+from tests.cell.ports import free_port_block
 
 from cellctl.bus.keys import key
 from cellctl.bus.messages import EStop
@@ -27,29 +27,6 @@ ROOT = Path(__file__).resolve().parents[2]
 CELL_FILE = ROOT / "cells" / "fixtureless.toml"
 STALE_BUDGET_S = 3 / 120 + 0.008 + 0.01  # 3 periods + the latency budget + the check's slack
 REST_BUDGET_S = 0.5  # [s] from the stop's start to rest: a controlled stop at the drawing speed
-
-
-def free_port_block(n: int = 4) -> int:
-    """A base port with `n` consecutive free ports after it."""
-    for _ in range(50):
-        with socket.socket() as s:
-            s.bind(("127.0.0.1", 0))
-            base = s.getsockname()[1]
-        if base + n > 65000:
-            continue
-        try:
-            sockets = []
-            for p in range(base, base + n):
-                t = socket.socket()
-                sockets.append(t)
-                t.bind(("127.0.0.1", p))
-            return base
-        except OSError:
-            continue
-        finally:
-            for t in sockets:
-                t.close()
-    raise RuntimeError("no block of free ports")
 
 
 @pytest.fixture

@@ -90,7 +90,13 @@ class RobotDeviceConfig:
         config = cls(**values)
         if not config.task:
             raise ConfigError(f"{where}.task: a robot needs a task file")
-        for name in ("rate_hz", "setpoint_rate_hz", "publish_hz", "tracker_rate_hz", "stale_periods"):
+        for name in (
+            "rate_hz",
+            "setpoint_rate_hz",
+            "publish_hz",
+            "tracker_rate_hz",
+            "stale_periods",
+        ):
             if not getattr(config, name) > 0:
                 raise ConfigError(f"{where}.{name}: must be positive")
         return config

@@ -1,5 +1,9 @@
-"""The tracker device, simulated: the receiver R rides on the palette; each sample is the pose
-the device would report, published when it would arrive.
+"""The tracker device: the receiver R rides on the palette; each sample is published on `pose`
+as X_SR, stamped when it was sampled.
+
+With `sensor = "fastrak"` the samples come from a real Polhemus Fastrak through its serial driver
+(`drivers/fastrak`; `spec = { port = "/dev/ttyUSB0", units = "cm", baud = 115200 }`), and are
+published as they are read. The simulated sensors publish exactly the same messages:
 
 In simulation the tracker needs the palette's true pose: it listens to the plotter's `palette`
 stream (X_WP, simulation only) and carries it into the source frame through the cell's true
@@ -23,6 +27,7 @@ from cellctl.bus.keys import key
 from cellctl.bus.messages import PoseSample
 from cellctl.bus.session import Bus, Publisher
 from cellctl.devices.config import frame_from_mapping, known_fields
+from cellctl.devices.drivers import load_driver
 from cellctl.devices.streams import PALETTE, POSE, pose_matrix, pose_message
 from cellctl.errors import ConfigError
 from cellctl.geometry import Array, inverse, so3_exp, so3_log, transform
@@ -30,7 +35,8 @@ from cellctl.sensors.tracker import SimulatedTracker, TrackerSample, TrackerSpec
 
 logger = logging.getLogger("cellctl.devices.tracker")
 
-SENSORS = ("fastrak-sim", "lps-sim")
+SENSORS = ("fastrak-sim", "lps-sim", "fastrak")  # "fastrak": the real device, on a serial port
+DRIVER_KEYS = {"port", "units", "baud"}
 TRUTH_KEPT = 200  # plotter truth samples kept for interpolation (0.4 s at 500 Hz)
 
 
@@ -88,13 +94,40 @@ def interpolate_pose(t: float, t0: float, X0: Array, t1: float, X1: Array) -> Ar
     return transform(R0 @ dR, X0[:3, 3] + s * (X1[:3, 3] - X0[:3, 3]))
 
 
+class FastrakSource:
+    """The real device through its driver: configured, streaming, read without blocking."""
+
+    def __init__(self, spec: Mapping[str, Any], where: str) -> None:
+        unknown = sorted(set(spec) - DRIVER_KEYS)
+        if unknown or "port" not in spec:
+            raise ConfigError(
+                f"{where}.spec: the fastrak sensor takes {', '.join(sorted(DRIVER_KEYS))} "
+                f"(port required); got {', '.join(sorted(spec)) or 'nothing'}"
+            )
+        fastrak = load_driver("fastrak")
+        options = {k: spec[k] for k in ("units", "baud") if k in spec}
+        self.driver = fastrak.FastrakDriver(str(spec["port"]), **options)
+        self.driver.open()
+        self.driver.start()
+
+    def drain(self) -> list[tuple[float, Array]]:
+        out = []
+        while (record := self.driver.read(timeout=0.0)) is not None:
+            out.append((record.stamp, record.X_SR()))
+        return out
+
+    def close(self) -> None:
+        self.driver.close()
+
+
 class TrackerDevice:
-    """A simulated tracker on the bus."""
+    """A tracker on the bus: simulated from the plotter's truth, or the real device."""
 
     def __init__(self, config: TrackerDeviceConfig) -> None:
         self.config = config
         self.name = config.name
-        self.sensor = sensor_model(config)
+        self._source = FastrakSource(config.spec, "tracker") if config.sensor == "fastrak" else None
+        self.sensor = sensor_model(config) if self._source is None else None
         self.period = 0.001  # [s] checked every 1 ms; samples go out at the sensor's own rate
         self._X_SW = inverse(config.X_BS) @ config.X_BW
         self._X_PR = inverse(config.X_RP)
@@ -106,6 +139,8 @@ class TrackerDevice:
 
     def attach(self, bus: Bus, cell: str, now: float) -> None:
         self._publisher = bus.publisher(key(cell, self.name, POSE), PoseSample)
+        if self._source is not None:
+            return  # the real device needs no truth
         bus.subscribe(key(cell, self.config.plotter, PALETTE), PoseSample, self._on_truth)
 
     def _on_truth(self, message: PoseSample) -> None:
@@ -122,6 +157,13 @@ class TrackerDevice:
         return None
 
     def update(self, now: float) -> None:
+        assert self._publisher is not None
+        if self._source is not None:
+            for stamp, X_SR in self._source.drain():
+                self._publisher.put(pose_message(stamp, X_SR, "S", "R"))
+                self.published += 1
+            return
+        assert self.sensor is not None
         if self._next_stamp is None:
             if not self._truth:
                 return
@@ -137,7 +179,6 @@ class TrackerDevice:
             if sample is not None:  # an LPS can lose its line of sight
                 self._pending.append(sample)
             self._next_stamp += self.sensor.period
-        assert self._publisher is not None
         while self._pending and self._pending[0].available <= now:
             sample = self._pending.popleft()
             self._publisher.put(pose_message(sample.stamp, sample.X_SR, "S", "R"))
@@ -147,4 +188,6 @@ class TrackerDevice:
         return False
 
     def shutdown(self, now: float) -> bool:
+        if self._source is not None:
+            self._source.close()  # continuous mode off, port closed
         return True
