@@ -5,10 +5,12 @@ any process starts."""
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -158,3 +160,35 @@ def test_an_out_of_reach_task_is_refused_before_any_motion(tmp_path: Path) -> No
     assert "unreachable" in result.stderr.lower() or "reach" in result.stderr.lower()
     assert "mm" in result.stderr  # names the point
     assert not list(tmp_path.glob("*.mcap"))  # nothing started, nothing recorded
+
+
+def test_ctrl_c_brings_the_robot_to_rest_and_keeps_the_recording(tmp_path: Path) -> None:
+    report_path = tmp_path / "report.json"
+    daemon = subprocess.Popen(
+        [
+            *(sys.executable, "-m", "cellctl", "run", str(CELL_FILE), "--headless"),
+            *("--no-compare-uncorrected", "--run-dir", str(tmp_path)),
+            *("--report", str(report_path), "--port", str(free_port_block())),
+        ],
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    assert daemon.stderr is not None
+    lines = []
+    for line in daemon.stderr:  # until the robot runs
+        lines.append(line)
+        if "robot running" in line:
+            break
+    time.sleep(3.0)  # approaching, then drawing
+    daemon.send_signal(signal.SIGINT)
+    _, rest = daemon.communicate(timeout=60)
+    log = "".join(lines) + rest
+    assert daemon.returncode == 1, log  # ended, but not by the task's end
+    report = json.loads(report_path.read_text())
+    assert report["ended_by"] == "interrupted (Ctrl-C)", log
+    assert report["final_mode"] == "holding"
+    (stop,) = report["stops"]
+    assert stop["reason"] == "stop asked"
+    assert stop["at_rest_after_s"] < REST_BUDGET_S
+    assert all(code == 0 for code in report["exit_codes"].values()), report["exit_codes"]
+    assert len(list(read_bus_messages(Path(report["recording"])))) > 1000

@@ -55,6 +55,7 @@ from cellctl.robots import load_arm
 logger = logging.getLogger("cellctl.devices.robot")
 
 MODE_PERIOD = 1.0  # [s] between repeated mode messages
+ON_TIME_S = 0.003  # [s] a tick run within this of its time is on time
 LATE_WARNING_S = 0.01  # [s] behind the wall clock: logged (the plant then catches up in bulk)
 
 
@@ -209,7 +210,10 @@ class RobotDevice:
             core.stop(self._events.popleft())
         while self._commands:
             self._command(self._commands.popleft())
-        if core.mode == "running":
+        # A tick run late, catching up after this process itself was held off the CPU, cannot
+        # judge the tracker: the samples that came meanwhile wait behind it on the GIL, their
+        # arrival stamped late. Freshness is judged on ticks run on time.
+        if core.mode == "running" and clock.now() - t < ON_TIME_S:
             health = self._watchdog.check(t)
             if health.stale:
                 core.stop(f"tracker stale: {health.reason}")
