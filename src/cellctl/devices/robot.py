@@ -65,7 +65,7 @@ class RobotDeviceConfig:
     robot: str = "crs-a255"  # robot file in robots/
     task: str = ""  # task file (TOML); required
     rate_hz: float = 1000.0  # [Hz] servo rate
-    setpoint_rate_hz: float = 500.0  # [Hz] estimator, IK and ruckig rate (divides rate_hz)
+    setpoint_rate_hz: float = 1000.0  # [Hz] estimator, IK and ruckig rate (divides rate_hz)
     publish_hz: float = 250.0  # [Hz] of the joints and task streams
     bandwidth_hz: float = 15.0  # [Hz] PD placement per joint
     tracker: str = "tracker"  # device whose `pose` stream is X_SR
