@@ -21,8 +21,13 @@ from dataclasses import dataclass, field
 import numpy as np
 from tqdm import tqdm
 
-from cellctl.calibration.collect import collect_samples
-from cellctl.calibration.tracker import TrackerCalibration, calibrate_tracker
+from cellctl.calibration.simulated import (
+    X_TR_DEFAULT,
+    CalibrationReport,
+    calibrate_simulated_cell,
+    default_collection,
+)
+from cellctl.calibration.tracker import TrackerCalibration
 from cellctl.control.arm_loop import ArmLoop, ArmLoopConfig
 from cellctl.estimation.palette import PaletteEstimator
 from cellctl.geometry import Array, inverse, pitch_roll_target, transform
@@ -94,31 +99,44 @@ class _TrackerFeed:
         cal = self.setup.calibration
         while self.pending and self.pending[0].available <= now:
             sample = self.pending.pop(0)
-            X_SR = cal.correction.correct(sample.X_SR) if cal and cal.correction else sample.X_SR
+            X_SR = cal.correct(sample.X_SR) if cal else sample.X_SR
             self.estimator.update(sample.stamp, X_SR)
 
 
-X_TR_DEFAULT = transform(
-    np.eye(3), [0.0, 0.015, -0.02]
-)  # [m] receiver on the tool, for calibration
-
-
 def calibrate(
-    arm: Arm, setup: FixturelessSetup, *, poses: int = 250, seed: int = 0
+    arm: Arm,
+    setup: FixturelessSetup,
+    *,
+    poses: int | None = None,
+    seed: int = 0,
+    progress: bool = False,
 ) -> TrackerCalibration:
     """Calibrate the simulated cell's tracker from a stop-and-go motion of the receiver on the tool
     over the palette's working volume (the true X_BS and distortion stay hidden in the tracker)."""
-    X_BT, X_SR = collect_samples(
+    return calibrate_with_report(arm, setup, poses=poses, seed=seed, progress=progress)[0]
+
+
+def calibrate_with_report(
+    arm: Arm,
+    setup: FixturelessSetup,
+    *,
+    poses: int | None = None,
+    seed: int = 0,
+    progress: bool = False,
+) -> tuple[TrackerCalibration, CalibrationReport]:
+    """`calibrate`, and what it is worth against the simulated world's truth."""
+    changes: dict[str, object] = {"seed": seed}
+    if poses is not None:
+        changes["stops"] = poses
+    return calibrate_simulated_cell(
         arm,
-        SimulatedTracker(setup.tracker),
-        X_BS=setup.X_BS,
-        X_TR=X_TR_DEFAULT,
-        center_B=setup.X_BW[:3, 3] + np.array([0.0, 0.0, 0.04]),
-        half_size=np.array([0.12, 0.12, 0.06]),
-        poses=poses,
-        seed=seed,
+        setup.tracker,
+        setup.X_BS,
+        setup.X_BW,
+        X_TR_true=X_TR_DEFAULT,
+        collection=default_collection(setup.X_BW, **changes),
+        progress=progress,
     )
-    return calibrate_tracker(X_BT, X_SR)
 
 
 def run_fixtureless(

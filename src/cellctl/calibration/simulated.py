@@ -1,0 +1,119 @@
+"""Calibrating a simulated cell's tracker end to end: plan the stop-and-go motion, collect it
+with the simulated tracker on the tool, fit, and measure the result against the world's truth
+(which the fit never sees).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import NamedTuple
+
+import numpy as np
+
+from cellctl.calibration.collect import CollectionSpec, collect_samples, plan_collection
+from cellctl.calibration.fit import calibrate_tracker
+from cellctl.calibration.tracker import FitSettings, TrackerCalibration
+from cellctl.geometry import Array, inverse, rot_z, rotation_angle, so3_log, transform
+from cellctl.robots import Arm
+from cellctl.sensors.tracker import SimulatedTracker, TrackerSpec
+
+X_TR_DEFAULT = transform(np.eye(3), [0.0, 0.015, -0.02])  # [m] receiver on the tool (simulated)
+WORKING_LIFT_M = 0.04  # [m] the default box sits this far above the plotter frame W
+
+
+class CalibrationReport(NamedTuple):
+    """What a calibration is worth. The *_error_* fields compare with the simulated world's
+    truth, hidden from the fit; the residuals are what a real cell can measure itself."""
+
+    X_BS_position_error_mm: float  # [mm] |t_BS − t_BS,true|
+    X_BS_angle_error_deg: float  # [deg] angle of R_BS,true⁻¹·R_BS
+    distortion_mean_mm: float  # [mm] |the true position distortion's mean over the stops|
+    distortion_mean_deg: float  # [deg] |its rotation error's mean| (goes into X_TR: the gauge)
+    residual_rms_mm: float  # [mm] held-out stops, after the correction
+    residual_rms_deg: float  # [deg]
+    residual_rigid_only_rms_mm: float  # [mm] held-out stops, a rigid fit alone
+    volume_position_error_rms_mm: float  # [mm] a level receiver over the box: X_BS·D⁻¹ vs truth
+    volume_angle_error_rms_deg: float  # [deg] ... its orientation
+    motion_seconds: float  # [s] the collection: moves, settling and dwell at every stop
+    stops: int
+    held_out: int
+
+
+def default_collection(X_BW: Array, **changes: object) -> CollectionSpec:
+    """The palette's working volume: a box about the plotter frame's origin."""
+    center = X_BW[:3, 3] + np.array([0.0, 0.0, WORKING_LIFT_M])
+    spec = CollectionSpec(center_B=(float(center[0]), float(center[1]), float(center[2])))
+    return dataclasses.replace(spec, **changes)  # type: ignore[arg-type]
+
+
+def calibrate_simulated_cell(
+    arm: Arm,
+    tracker_spec: TrackerSpec,
+    X_BS_true: Array,
+    X_BW: Array,
+    *,
+    X_TR_true: Array | None = None,
+    collection: CollectionSpec | None = None,
+    fit: FitSettings | None = None,
+    progress: bool = False,
+) -> tuple[TrackerCalibration, CalibrationReport]:
+    """Calibrate the simulated tracker (`tracker_spec`, its source at X_BS_true in the robot
+    base, the receiver at X_TR_true on the tool) from a stop-and-go motion over `collection`
+    (default: the working volume above the plotter frame X_BW), and report."""
+    X_TR = X_TR_DEFAULT if X_TR_true is None else np.asarray(X_TR_true, dtype=float)
+    spec = collection or default_collection(X_BW)
+    plan = plan_collection(arm, spec)
+    tracker = SimulatedTracker(tracker_spec)
+    X_BT, X_SR = collect_samples(arm, tracker, plan, X_BS=X_BS_true, X_TR=X_TR, progress=progress)
+    cal = calibrate_tracker(
+        X_BT, X_SR, settings=fit, collection=spec, motion_seconds=plan.motion_seconds
+    )
+    return cal, _report(cal, arm, tracker, plan.q, X_BS_true=X_BS_true, X_TR_true=X_TR, spec=spec)
+
+
+def _report(
+    cal: TrackerCalibration,
+    arm: Arm,
+    tracker: SimulatedTracker,
+    q: Array,
+    *,
+    X_BS_true: Array,
+    X_TR_true: Array,
+    spec: CollectionSpec,
+) -> CalibrationReport:
+    dX = inverse(X_BS_true) @ cal.X_BS
+    X_SB = inverse(X_BS_true)
+    p_true = (X_SB @ arm.fk(q) @ X_TR_true)[:, :3, 3]
+    errors = [tracker.static_error(p) for p in p_true]
+    mean_dp = np.mean([e[0] for e in errors], axis=0)
+    mean_dw = np.mean([e[1] for e in errors], axis=0)
+    # A level receiver (the palette's), anywhere in the box and any yaw, read without jitter.
+    steady = SimulatedTracker(dataclasses.replace(tracker.spec, jitter=False))
+    rng = np.random.default_rng(spec.seed + 1)
+    c, h = np.asarray(spec.center_B), np.asarray(spec.half_size)
+    dp_v, dw_v = [], []
+    points, yaws = c + h * rng.uniform(-1, 1, (400, 3)), rng.uniform(-np.pi, np.pi, 400)
+    for p_B, yaw in zip(points, yaws, strict=True):
+        X_BR = transform(rot_z(float(yaw)), p_B)
+        X_BR_est = cal.X_BS @ cal.correct(steady.measure(0.0, X_SB @ X_BR).X_SR)
+        dp_v.append(X_BR_est[:3, 3] - X_BR[:3, 3])
+        dw_v.append(so3_log(X_BR[:3, :3].T @ X_BR_est[:3, :3]))
+    r = cal.residuals
+    return CalibrationReport(
+        X_BS_position_error_mm=1e3 * float(np.linalg.norm(dX[:3, 3])),
+        X_BS_angle_error_deg=float(np.degrees(rotation_angle(dX[:3, :3]))),
+        distortion_mean_mm=1e3 * float(np.linalg.norm(mean_dp)),
+        distortion_mean_deg=float(np.degrees(np.linalg.norm(mean_dw))),
+        residual_rms_mm=r.position_mm,
+        residual_rms_deg=r.angle_deg,
+        residual_rigid_only_rms_mm=r.rigid_position_mm,
+        volume_position_error_rms_mm=1e3 * _rms(np.array(dp_v)),
+        volume_angle_error_rms_deg=float(np.degrees(_rms(np.array(dw_v)))),
+        motion_seconds=float(cal.motion_seconds or 0.0),
+        stops=cal.stops,
+        held_out=cal.held_out,
+    )
+
+
+def _rms(v: Array) -> float:
+    return float(np.sqrt(np.mean(np.sum(v**2, axis=1))))
