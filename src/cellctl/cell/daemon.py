@@ -41,7 +41,7 @@ from cellctl.bus.messages import Command, RobotMode, TaskPoint
 from cellctl.bus.session import Bus, DeviceWatcher
 from cellctl.cell.config import DEVICE_ORDER, CellFile
 from cellctl.cell.recorder import CellRecorder
-from cellctl.cell.report import figures
+from cellctl.cell.report import TipTrace, figures, read_run, tip_trace
 from cellctl.devices.streams import COMMAND, MODE, TASK
 from cellctl.errors import CellctlError
 from cellctl.robots import load_arm
@@ -110,6 +110,7 @@ class PhaseResult:
     name: str
     figures: dict[str, Any]
     ended_by: str
+    trace: TipTrace
     exit_codes: dict[str, int] = field(default_factory=dict)
 
 
@@ -203,9 +204,11 @@ def run_phase(
     for kind, code in codes.items():
         if code not in (0, -9) and not (kind in processes and ended_by.startswith(f"{kind} ")):
             logger.warning("%s exited with %s:\n%s", kind, code, processes[kind].log_tail())
-    result = figures(load_arm(_robot_name(cell)), recording, cell.name, cell.X_BW)
+    record = read_run(recording, cell.name)
+    trace = tip_trace(load_arm(_robot_name(cell)), record, cell.X_BW)
+    result = figures(record, trace, recording)
     result["rejected_messages"] = recorder.rejected
-    return PhaseResult(name, result, ended_by, codes)
+    return PhaseResult(name, result, ended_by, trace, codes)
 
 
 def _up_or_dead(kind: str, process: DeviceProcess, devices: DeviceWatcher) -> Callable[[], bool]:

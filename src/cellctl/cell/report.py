@@ -102,9 +102,8 @@ def stops(modes: Iterable[RobotMode]) -> list[dict[str, Any]]:
     return found
 
 
-def figures(arm: Arm, path: Path, cell: str, X_BW: Array) -> dict[str, Any]:
-    record = read_run(path, cell)
-    trace = tip_trace(arm, record, X_BW)
+def figures(record: RunRecord, trace: TipTrace, path: Path) -> dict[str, Any]:
+    """The report's figures of one recorded run."""
     e = trace.error_mm
     rates = {d: s[-1].rate_hz for d, s in record.status.items() if s}
     drawn = float(trace.t[-1] - trace.t[0]) if len(trace.t) else 0.0

@@ -14,6 +14,7 @@ from typing import Any
 from cellctl.cell.calibrate import ensure_calibration
 from cellctl.cell.config import CellFile
 from cellctl.cell.daemon import Faults, run_phase
+from cellctl.cell.plot import plot_runs
 from cellctl.errors import ConfigError
 from cellctl.robots import load_arm
 from cellctl.tasks import check_task, load_task, palette_poses
@@ -29,6 +30,7 @@ class RunOptions:
     report: Path | None = None
     run_dir: Path = Path("runs")
     progress: bool = True
+    plot: Path | None = None  # the ink and the tip error of each phase
     compare_uncorrected: bool | None = None  # None: as the cell file says
 
 
@@ -71,6 +73,7 @@ def run_cell(
     if compare and cell.calibration is not None:
         phases.append(("uncorrected", False))
     duration = options.duration if options.duration is not None else cell.duration
+    traces = {}
     for name, use_correction in phases:
         if stop.is_set():
             break
@@ -84,11 +87,15 @@ def run_cell(
             interrupted=stop,
             faults=faults,
         )
+        traces[name] = result.trace
         figures = {"ended_by": result.ended_by, "exit_codes": result.exit_codes, **result.figures}
         if name == "calibrated":
             report.update(figures)
         else:
             report[name] = figures
+    if options.plot is not None and traces:
+        plot_runs(traces, options.plot, f"{cell.name}: {cell.task.name}")
+        report["plot"] = str(options.plot)
     if options.report is not None:
         write_report(report, options.report)
     return report

@@ -27,6 +27,7 @@ def register(sub: Any) -> None:
     p.add_argument("--duration", type=float, default=None, help="[s] stop each phase after this")
     p.add_argument("--task", type=Path, default=None, help="task file instead of the cell's")
     p.add_argument("--report", type=Path, default=None, help="write the run report (JSON)")
+    p.add_argument("--plot", type=Path, default=None, help="draw the ink and the tip error (PNG)")
     p.add_argument("--run-dir", type=Path, default=Path("runs"), help="recordings and logs")
     p.add_argument("--port", type=int, default=None, help="bus base port instead of the cell's")
     p.add_argument(
@@ -55,6 +56,7 @@ def _run(args: argparse.Namespace) -> int:
         run_dir=args.run_dir,
         progress=not args.no_progress and sys.stderr.isatty(),
         compare_uncorrected=args.compare_uncorrected,
+        plot=args.plot,
     )
     report = run_cell(cell, options, interrupted)
     _summary(report)
