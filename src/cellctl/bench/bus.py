@@ -1,13 +1,22 @@
 """`cellctl bench bus`: tracker sample → robot setpoint latency over Zenoh, beside raw Zenoh.
 
-Two real processes on tcp/127.0.0.1 (scouting off): this one plays the tracker, a child
-(``python -m cellctl.bench.bus --role robot``) plays the robot device. For each PoseSample the
-child maps the point onto the palette, solves the analytic IK for a pen-down target and
-publishes a JointState whose ``stamp`` is the sample's stamp; the parent measures now − stamp
-on its return (the round trip). The child also records, on the same host's monotonic clock,
-stamp → receive and stamp → setpoint published directly. The baseline is a raw Zenoh
-ping-pong of 8 bytes between the same two sessions (no codec, no IK). Last, the child runs a
-1 kHz servo loop (ArmLoop.tick each period) and reports its period error.
+Two real processes on tcp/127.0.0.1 (peer mode, scouting off, as a cell runs): this one plays
+the tracker, a child (``python -m cellctl.bench.bus --role robot``) the robot device. Two legs
+run interleaved, half a sample period apart, so both see the same machine load:
+
+- cellctl: the tracker stamps a `PoseSample` (X_SR on a circle), builds, encodes and publishes
+  it. The robot reacts in its subscriber callback (event-driven, see docs/bus-latency.md): the
+  bus decodes and validates it, `RobotCore.tracker_sample` folds it into the palette estimator,
+  the setpoint X_BP̂(now)·p_P goes through `Arm.ik` (nearest the last solution, as
+  `JointTargets` does), and a `JointState` with the sample's stamp is built, encoded and
+  published. The tracker decodes it and takes now − stamp: the round trip.
+- raw: the same two sessions, publishers declared with the same encoding, payloads of the same
+  sizes (an 8-byte stamp padded to the encoded PoseSample out, to the encoded JointState back);
+  the robot's callback answers at once. No codec, no validation, no work.
+
+The robot also stamps, on the same host's monotonic clock, when each sample reached its
+callback and when each stage ended, so the round trip splits into the legs and stages. Last, the
+child runs a 1 kHz servo loop (`ArmLoop.tick` each period) and reports its period error.
 """
 
 from __future__ import annotations
@@ -20,62 +29,120 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from cellctl.bench.timing import Timing, format_table
-from cellctl.bus import Bus, BusConfig, BusError, JointState, PoseSample, key, now
+from cellctl.bus import Bus, BusConfig, BusError, JointState, PoseSample, encode, key, now
+from cellctl.bus.codec import ENCODING
 from cellctl.demo import DEFAULT_X_BP
-from cellctl.geometry import pitch_roll_target
+from cellctl.geometry import Array, pitch_roll_target
 from cellctl.robots import Arm, load_arm
 
 CELL = "bench"
 ROBOT = "crs-a255"
-RADIUS = 0.05  # [m] circle the tracker point follows on the palette
+RADIUS = 0.05  # [m] circle the tracked palette follows
 CIRCLE_PERIOD = 2.0  # [s]
-WARMUP = 0.3  # [s] of samples dropped at the start of each phase
+WARMUP = 0.3  # [s] of samples dropped at the start (estimator settling, caches)
 START_TIMEOUT = 20.0  # [s] for the child to come up
 SERVO_RATE = 1000.0  # [Hz]
 SPIN = 200e-6  # [s] busy-wait this long before each servo deadline
+X_BS = DEFAULT_X_BP  # [m] the tracker source in B: the palette frame of `cellctl demo`
+P_P = np.zeros(3)  # [m] the task point the pen steers to, in the palette frame
 POSE_KEY = key(CELL, "tracker", "pose")
 SETPOINT_KEY = key(CELL, "robot", "setpoint")
 PING_KEY = key(CELL, "tracker", "ping")
 PONG_KEY = key(CELL, "robot", "pong")
+STAMP = struct.Struct("<d")
 
-BUS_RT = "bus round trip sample→setpoint→back"
-RAW_RT = "raw zenoh round trip (8 B ping-pong)"
-BUS_HALF = "bus one-way (round trip / 2)"
-RAW_HALF = "raw zenoh one-way (round trip / 2)"
-DIRECT_RECV = "bus one-way stamp→robot receive (direct)"
-DIRECT_SET = "bus one-way stamp→setpoint sent (direct)"
+RT_BUS = "round trip, cellctl (sample → IK setpoint → back)"
+RT_RAW = "round trip, raw zenoh (same sizes)"
+RT_LAYER = "round trip, cellctl less estimator + IK"
+OUT_BUS = "out: put returned → robot callback, cellctl"
+OUT_RAW = "out: put returned → robot callback, raw"
+BACK_BUS = "back: put returned → tracker callback, cellctl"
+BACK_RAW = "back: put returned → tracker callback, raw"
+SEND_BUS = "tracker: PoseSample built, encoded, put"
+SEND_RAW = "tracker: stamp packed, put (raw)"
+STAGE_ESTIMATE = "robot: estimator update"
+STAGE_IK = "robot: X_BP̂(now) and IK"
+REPLY_BUS = "robot: JointState built, encoded, put"
+REPLY_RAW = "robot: pong put (raw)"
+ROWS = (
+    RT_BUS,
+    RT_RAW,
+    RT_LAYER,
+    OUT_BUS,
+    OUT_RAW,
+    BACK_BUS,
+    BACK_RAW,
+    SEND_BUS,
+    SEND_RAW,
+    STAGE_ESTIMATE,
+    STAGE_IK,
+    REPLY_BUS,
+    REPLY_RAW,
+)
+BASELINES = {
+    RT_BUS: RT_RAW,
+    RT_LAYER: RT_RAW,
+    OUT_BUS: OUT_RAW,
+    BACK_BUS: BACK_RAW,
+    SEND_BUS: SEND_RAW,
+    REPLY_BUS: REPLY_RAW,
+}
+TARGET_RATIO_P99 = 1.5  # cellctl round trip / raw round trip at p99
+TARGET_JITTER_P99 = 200e-6  # [s] servo period error at 1 kHz
 
 
-def _raw_session(bus: Bus) -> Any:
-    """The bus's own Zenoh session, for the raw baseline (same sessions, no codec)."""
-    return bus._session
+def tracker_sample(t: float) -> PoseSample:
+    """The tracker's X_SR at t [s]: a translation on a circle of RADIUS, no rotation."""
+    angle = 2.0 * math.pi * t / CIRCLE_PERIOD
+    return PoseSample(
+        stamp=t,
+        position=(RADIUS * math.cos(angle), RADIUS * math.sin(angle), 0.0),
+        quaternion=(0.0, 0.0, 0.0, 1.0),
+        parent="S",
+        child="R",
+    )
 
 
-def pen_down_target(arm: Arm, position: Sequence[float], q_ref: np.ndarray | None) -> np.ndarray:
-    """The IK joint setpoint (5,) [rad] for a pose point [m] on the palette, pen straight down."""
-    p = DEFAULT_X_BP[:3, :3] @ np.asarray(position, dtype=float) + DEFAULT_X_BP[:3, 3]
-    q: np.ndarray = arm.ik(pitch_roll_target(p, 0.0, 0.0), q_ref)[0]
-    return q
+def payload_sizes(arm: Arm) -> tuple[int, int]:
+    """[B] of an encoded PoseSample and of the robot's encoded JointState setpoint (the float
+    digits vary by a few bytes from sample to sample; these are typical)."""
+    sample = tracker_sample(1234.56789)
+    q = arm.ik(pitch_roll_target(X_BS[:3, 3] + [RADIUS * 0.6, RADIUS * 0.8, 0.0], 0.0, 0.0))[0]
+    setpoint = JointState(stamp=sample.stamp, q=tuple(q.tolist()))
+    return len(encode(sample)), len(encode(setpoint))
 
 
 # ------------------------------------------------------------------------------------ child
+
+
+class _Point(NamedTuple):
+    p_P: Array  # (3,) [m]
+    pen_down: bool
+
+
+class _HoldPoint:
+    """A task holding the pen on P_P (the robot core wants a task; only X_BP̂ is used here)."""
+
+    duration = math.inf
+
+    def at(self, t: float) -> _Point:
+        return _Point(P_P, True)
 
 
 def _servo_jitter(arm: Arm, seconds: float) -> list[float]:
     """Period errors [s] of a 1 kHz loop running ArmLoop.tick each period."""
     from cellctl.control.arm_loop import ArmLoop, ArmLoopConfig
 
-    q0 = pen_down_target(arm, (RADIUS, 0.0, 0.0), None)
+    q0 = arm.ik(pitch_roll_target(X_BS[:3, 3] + [RADIUS, 0.0, 0.0], 0.0, 0.0))[0]
     loop = ArmLoop(arm, q0, ArmLoopConfig(rate_hz=SERVO_RATE))
     period = 1.0 / SERVO_RATE
-    n = int(seconds * SERVO_RATE)
+    n = max(2, int(seconds * SERVO_RATE))
     starts = np.empty(n)
     clock = time.perf_counter
     t0 = clock() + period
@@ -92,30 +159,48 @@ def _servo_jitter(arm: Arm, seconds: float) -> list[float]:
     return [float(e) for e in errors]
 
 
-def robot_main(port: int, seconds: float) -> int:
-    """The robot device: IK setpoints for poses, raw echo; on 'done' on stdin, the servo loop,
-    then one JSON summary line on stdout."""
+def robot_main(port: int, servo_seconds: float, pong_bytes: int) -> int:
+    """The robot device: an IK setpoint for each pose sample, a raw echo for each ping; on
+    'done' on stdin, the servo loop, then one JSON summary line on stdout."""
+    from cellctl.devices.robot_core import RobotCore, default_home
+    from cellctl.devices.streams import pose_matrix
+
     arm = load_arm(ROBOT)
-    recv: list[float] = []
-    published: list[float] = []
+    core = RobotCore(arm, _HoldPoint(), X_BS=X_BS, X_RP=np.eye(4), q_home=default_home(arm))
+    stages: list[tuple[float, float, float, float, float]] = []
+    raw: list[tuple[float, float, float]] = []
     lock = threading.Lock()
     with Bus(BusConfig.connector(port)) as bus:
         setpoints = bus.publisher(SETPOINT_KEY, JointState)
-        q_last: list[np.ndarray | None] = [None]
+        q_last: list[Array | None] = [None]
 
         def on_pose(sample: PoseSample) -> None:
-            t_recv = now()
-            q = pen_down_target(arm, sample.position, q_last[0])
+            t_in = now()  # decoded and validated by the bus
+            core.tracker_sample(sample.stamp, pose_matrix(sample))
+            t_estimated = now()
+            X_BP = core.X_BP(t_estimated)
+            p_B = X_BP[:3, :3] @ P_P + X_BP[:3, 3]
+            q = arm.ik(pitch_roll_target(p_B, 0.0, 0.0), q_last[0])[0]
             q_last[0] = q
-            setpoints.put(JointState(stamp=sample.stamp, q=tuple(float(x) for x in q)))
-            t_pub = now()
+            t_solved = now()
+            setpoints.put(JointState(stamp=sample.stamp, q=tuple(q.tolist())))
+            t_sent = now()
             with lock:
-                recv.append(t_recv - sample.stamp)
-                published.append(t_pub - sample.stamp)
+                stages.append((sample.stamp, t_in, t_estimated, t_solved, t_sent))
 
-        session = _raw_session(bus)
-        pong = session.declare_publisher(PONG_KEY)
-        ping = session.declare_subscriber(PING_KEY, lambda s: pong.put(s.payload.to_bytes()))
+        session = bus._session  # the bus's own session, for the raw leg
+        pong = session.declare_publisher(PONG_KEY, encoding=ENCODING)
+        pad = bytes(pong_bytes - STAMP.size)
+
+        def on_ping(sample: Any) -> None:
+            t_in = now()
+            stamp = sample.payload.to_bytes()[: STAMP.size]
+            pong.put(stamp + pad)
+            t_sent = now()
+            with lock:
+                raw.append((STAMP.unpack(stamp)[0], t_in, t_sent))
+
+        ping = session.declare_subscriber(PING_KEY, on_ping)
         bus.subscribe(POSE_KEY, PoseSample, on_pose)
         bus.declare_alive(CELL, "robot")
         command = sys.stdin.readline().strip()
@@ -123,9 +208,9 @@ def robot_main(port: int, seconds: float) -> int:
         pong.undeclare()
         if command != "done":
             return 1
-    jitter = _servo_jitter(arm, seconds)
+    jitter = _servo_jitter(arm, servo_seconds)
     with lock:
-        summary = {"recv": recv, "published": published, "jitter": jitter}
+        summary = {"stages": stages, "raw": raw, "jitter": jitter}
     sys.stdout.write(json.dumps(summary) + "\n")
     sys.stdout.flush()
     return 0
@@ -134,52 +219,81 @@ def robot_main(port: int, seconds: float) -> int:
 # ----------------------------------------------------------------------------------- parent
 
 
+class Row(NamedTuple):
+    name: str
+    samples: Array  # (k,) [s]
+
+    def percentile(self, p: float) -> float:
+        return float(np.percentile(self.samples, p))
+
+
 @dataclass(frozen=True)
 class BusBenchReport:
-    rows: list[Timing]
-    jitter: np.ndarray  # (k,) [s] servo period errors
+    rows: list[Row]
+    jitter: Array  # (k,) [s] servo period errors
     rate_hz: float
     seconds: float
+    sizes: tuple[int, int]  # [B] payload out (pose) and back (setpoint), both legs
+    sent: int  # samples per leg
+    lost: tuple[int, int]  # samples with no answer: cellctl, raw
 
-    @property
-    def ratio(self) -> float:
-        """Median bus round trip over median raw round trip [-]."""
-        by_name = {r.name: r for r in self.rows}
-        return by_name[BUS_RT].median / by_name[RAW_RT].median
+    def row(self, name: str) -> Row:
+        return next(r for r in self.rows if r.name == name)
+
+    def ratio(self, name: str, p: float) -> float:
+        """`name`'s percentile p over its baseline's [-]."""
+        return self.row(name).percentile(p) / self.row(BASELINES[name]).percentile(p)
 
     def table(self) -> str:
-        return format_table(
-            self.rows,
-            baseline={BUS_RT: RAW_RT, BUS_HALF: RAW_HALF, DIRECT_SET: RAW_HALF},
+        lines = [
+            f"{'':<46} {'p50 µs':>8} {'p90 µs':>8} {'p99 µs':>8} {'n':>6}   ×raw p50  ×raw p99"
+        ]
+        for r in self.rows:
+            ratios = ""
+            if r.name in BASELINES:
+                ratios = f"   {self.ratio(r.name, 50):7.2f}×  {self.ratio(r.name, 99):7.2f}×"
+            lines.append(
+                f"{r.name:<46} {r.percentile(50) * 1e6:>8.1f} {r.percentile(90) * 1e6:>8.1f} "
+                f"{r.percentile(99) * 1e6:>8.1f} {len(r.samples):>6}{ratios}"
+            )
+        return "\n".join(lines)
+
+    def ratio_line(self) -> str:
+        p99 = self.ratio(RT_BUS, 99)
+        verdict = "met" if p99 <= TARGET_RATIO_P99 else "not met"
+        return (
+            f"ratio cellctl / raw round trip: p50 {self.ratio(RT_BUS, 50):.2f}×, p99 {p99:.2f}× "
+            f"(target ≤ {TARGET_RATIO_P99:g}× at p99: {verdict}); bus layer alone "
+            f"(less estimator + IK): p50 {self.ratio(RT_LAYER, 50):.2f}×, "
+            f"p99 {self.ratio(RT_LAYER, 99):.2f}×"
         )
 
     def jitter_line(self) -> str:
         e = np.abs(self.jitter) * 1e6
+        p99 = float(np.percentile(e, 99))
+        verdict = "met" if p99 <= TARGET_JITTER_P99 * 1e6 else "not met"
         return (
             f"servo loop at {SERVO_RATE:,.0f} Hz (ArmLoop.tick each period), |period error| "
             f"over {len(e)} periods: p50 {np.percentile(e, 50):.1f} µs, "
-            f"p99 {np.percentile(e, 99):.1f} µs, max {e.max():.1f} µs"
+            f"p90 {np.percentile(e, 90):.1f} µs, p99 {p99:.1f} µs, max {e.max():.1f} µs "
+            f"(target p99 ≤ {TARGET_JITTER_P99 * 1e6:.0f} µs: {verdict})"
         )
 
 
-def _stream(rate_hz: float, seconds: float, put: Any) -> None:
-    """Call put(t) at rate_hz for `seconds`, scheduled on absolute deadlines."""
+def _stream(rate_hz: float, seconds: float, puts: Sequence[Callable[[float], None]]) -> int:
+    """Call each of `puts` with now() once per period of rate_hz, spread evenly over the period,
+    for `seconds`, on absolute deadlines; the number of periods."""
     period = 1.0 / rate_hz
-    start = now()
-    n = int(seconds * rate_hz)
+    offsets = [i * period / len(puts) for i in range(len(puts))]
+    start = now() + period
+    n = max(1, int(seconds * rate_hz))
     for k in range(n):
-        delay = start + k * period - now()
-        if delay > 0.0:
-            time.sleep(delay)
-        put(now())
-
-
-def _kept(samples: list[float], rate_hz: float) -> np.ndarray:
-    drop = int(WARMUP * rate_hz)
-    kept = samples[drop:] if len(samples) > 2 * drop else samples
-    if not kept:
-        raise BusError("no samples came back from the robot process")
-    return np.asarray(kept, dtype=float)
+        for offset, put in zip(offsets, puts, strict=True):
+            delay = start + k * period + offset - now()
+            if delay > 0.0:
+                time.sleep(delay)
+            put(now())
+    return n
 
 
 def _start_hub() -> tuple[Bus, int]:
@@ -196,11 +310,23 @@ def _start_hub() -> tuple[Bus, int]:
     raise BusError("no free loopback port after 5 attempts")
 
 
-def run(*, rate_hz: float = 500.0, seconds: float = 3.0) -> BusBenchReport:
-    """Both phases at `rate_hz` for `seconds` each, then `seconds` of the 1 kHz servo loop."""
+def _array(values: list[float], what: str) -> Array:
+    if not values:
+        raise BusError(f"no {what} came back from the robot process")
+    return np.asarray(values, dtype=float)
+
+
+def run(
+    *, rate_hz: float = 500.0, seconds: float = 4.0, servo_seconds: float = 3.0
+) -> BusBenchReport:
+    """Both legs interleaved at `rate_hz` for `seconds`, then `servo_seconds` of the 1 kHz
+    servo loop in the robot process."""
+    arm = load_arm(ROBOT)
+    ping_bytes, pong_bytes = payload_sizes(arm)
     bus, port = _start_hub()
     command = [sys.executable, "-m", "cellctl.bench.bus", "--role", "robot"]
-    command += ["--port", str(port), "--seconds", str(seconds)]
+    command += ["--port", str(port), "--servo-seconds", str(servo_seconds)]
+    command += ["--pong-bytes", str(pong_bytes)]
     try:
         child = subprocess.Popen(
             command,
@@ -212,46 +338,47 @@ def run(*, rate_hz: float = 500.0, seconds: float = 3.0) -> BusBenchReport:
     except OSError:
         bus.close()
         raise
+    back: dict[float, float] = {}  # stamp → when the setpoint was back (decoded)
+    raw_back: dict[float, float] = {}  # stamp → when the pong was back
+    put: dict[float, float] = {}  # stamp → when the tracker's put returned
+    raw_put: dict[float, float] = {}
     try:
         with bus:
             watcher = bus.watch_devices(CELL)
             if not watcher.wait("robot", timeout=START_TIMEOUT):
                 raise BusError(f"the robot process never came up in {START_TIMEOUT:g} s")
-            round_trips: list[float] = []
-            bus.subscribe(SETPOINT_KEY, JointState, lambda m: round_trips.append(now() - m.stamp))
+
+            def on_setpoint(message: JointState) -> None:
+                back[message.stamp] = now()
+
+            def on_pong(sample: Any) -> None:
+                t = now()
+                raw_back[STAMP.unpack_from(sample.payload.to_bytes())[0]] = t
+
+            bus.subscribe(SETPOINT_KEY, JointState, on_setpoint)
+            session = bus._session  # the same session, for the raw leg
+            pong_sub = session.declare_subscriber(PONG_KEY, on_pong)
             poses = bus.publisher(POSE_KEY, PoseSample)
+            ping = session.declare_publisher(PING_KEY, encoding=ENCODING)
             if not poses.wait_matched(timeout=5.0):
                 raise BusError("the robot's pose subscriber never matched")
-            time.sleep(0.2)  # let the setpoint subscription reach the child
+            time.sleep(0.2)  # let the setpoint and pong subscriptions reach the child
+            pad = bytes(ping_bytes - STAMP.size)
 
             def put_pose(t: float) -> None:
-                angle = 2.0 * math.pi * t / CIRCLE_PERIOD
-                poses.put(
-                    PoseSample(
-                        stamp=t,
-                        position=(RADIUS * math.cos(angle), RADIUS * math.sin(angle), 0.0),
-                        quaternion=(0.0, 0.0, 0.0, 1.0),
-                        parent="P",
-                        child="R",
-                    )
-                )
+                poses.put(tracker_sample(t))
+                put[t] = now()
 
-            _stream(rate_hz, seconds, put_pose)
-            time.sleep(0.2)
+            def put_ping(t: float) -> None:
+                ping.put(STAMP.pack(t) + pad)
+                raw_put[t] = now()
 
-            session = _raw_session(bus)
-            raw_trips: list[float] = []
-            pong = session.declare_subscriber(
-                PONG_KEY,
-                lambda s: raw_trips.append(now() - struct.unpack("<d", s.payload.to_bytes())[0]),
-            )
-            ping = session.declare_publisher(PING_KEY)
+            t_start = now()
+            sent = _stream(rate_hz, seconds, [put_pose, put_ping])
             time.sleep(0.2)
-            _stream(rate_hz, seconds, lambda t: ping.put(struct.pack("<d", t)))
-            time.sleep(0.2)
-            pong.undeclare()
+            pong_sub.undeclare()
             ping.undeclare()
-        out, err = child.communicate("done\n", timeout=seconds + 60.0)
+        out, err = child.communicate("done\n", timeout=servo_seconds + 60.0)
         if child.returncode != 0 or not out.strip():
             raise BusError(f"the robot process failed ({child.returncode}): {err[-2000:]}")
     finally:
@@ -260,26 +387,49 @@ def run(*, rate_hz: float = 500.0, seconds: float = 3.0) -> BusBenchReport:
             child.kill()
             child.wait(timeout=5.0)
     summary = json.loads(out.strip().splitlines()[-1])
-    bus_rt = _kept(round_trips, rate_hz)
-    raw_rt = _kept(raw_trips, rate_hz)
-    rows = [
-        Timing(BUS_RT, bus_rt),
-        Timing(RAW_RT, raw_rt),
-        Timing(BUS_HALF, bus_rt / 2.0),
-        Timing(RAW_HALF, raw_rt / 2.0),
-        Timing(DIRECT_RECV, _kept(summary["recv"], rate_hz)),
-        Timing(DIRECT_SET, _kept(summary["published"], rate_hz)),
-    ]
-    return BusBenchReport(rows, np.asarray(summary["jitter"]), rate_hz, seconds)
+    keep = t_start + WARMUP if seconds > 3 * WARMUP else -math.inf
+    columns: dict[str, list[float]] = {name: [] for name in ROWS}
+    for stamp, t_in, t_estimated, t_solved, t_sent in summary["stages"]:
+        if stamp < keep or stamp not in back:
+            continue
+        t_back = back[stamp]
+        columns[RT_BUS].append(t_back - stamp)
+        columns[RT_LAYER].append(t_back - stamp - (t_solved - t_in))
+        columns[SEND_BUS].append(put[stamp] - stamp)
+        columns[OUT_BUS].append(t_in - put[stamp])
+        columns[STAGE_ESTIMATE].append(t_estimated - t_in)
+        columns[STAGE_IK].append(t_solved - t_estimated)
+        columns[REPLY_BUS].append(t_sent - t_solved)
+        columns[BACK_BUS].append(t_back - t_sent)
+    for stamp, t_in, t_sent in summary["raw"]:
+        if stamp < keep or stamp not in raw_back:
+            continue
+        columns[RT_RAW].append(raw_back[stamp] - stamp)
+        columns[SEND_RAW].append(raw_put[stamp] - stamp)
+        columns[OUT_RAW].append(t_in - raw_put[stamp])
+        columns[REPLY_RAW].append(t_sent - t_in)
+        columns[BACK_RAW].append(raw_back[stamp] - t_sent)
+    rows = [Row(name, _array(columns[name], name)) for name in ROWS]
+    lost = (sent - len(back), sent - len(raw_back))
+    return BusBenchReport(
+        rows,
+        np.asarray(summary["jitter"], dtype=float),
+        rate_hz,
+        seconds,
+        (ping_bytes, pong_bytes),
+        sent,
+        lost,
+    )
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description="the robot side of `cellctl bench bus`")
     parser.add_argument("--role", choices=["robot"], required=True)
     parser.add_argument("--port", type=int, required=True)
-    parser.add_argument("--seconds", type=float, default=3.0, help="[s] of the servo loop")
+    parser.add_argument("--servo-seconds", type=float, default=3.0, help="[s] of the servo loop")
+    parser.add_argument("--pong-bytes", type=int, required=True, help="[B] of each raw answer")
     args = parser.parse_args(argv)
-    return robot_main(args.port, args.seconds)
+    return robot_main(args.port, args.servo_seconds, args.pong_bytes)
 
 
 if __name__ == "__main__":

@@ -58,8 +58,11 @@ def register(sub: Any) -> None:
         "bus",
         help="tracker sample → robot setpoint latency over Zenoh against raw Zenoh; servo jitter",
     )
-    b.add_argument("--seconds", type=float, default=3.0, help="[s] per phase")
-    b.add_argument("--rate", type=float, default=500.0, help="[Hz] tracker sample rate")
+    b.add_argument(
+        "--seconds", type=float, default=4.0, help="[s] of samples, both legs interleaved"
+    )
+    b.add_argument("--rate", type=float, default=500.0, help="[Hz] tracker sample rate, per leg")
+    b.add_argument("--servo-seconds", type=float, default=3.0, help="[s] of the 1 kHz servo loop")
     b.set_defaults(run=_bus)
 
 
@@ -114,15 +117,21 @@ def _diagnose(args: argparse.Namespace) -> int:
 
 
 def _bus(args: argparse.Namespace) -> int:
-    if not args.rate > 0.0 or not args.seconds > 0.0:
-        print("cellctl bench bus: --rate and --seconds must be positive")
+    if not (args.rate > 0.0 and args.seconds > 0.0 and args.servo_seconds > 0.0):
+        print("cellctl bench bus: --rate, --seconds and --servo-seconds must be positive")
         return 2
-    report = bus_bench.run(rate_hz=args.rate, seconds=args.seconds)
+    report = bus_bench.run(
+        rate_hz=args.rate, seconds=args.seconds, servo_seconds=args.servo_seconds
+    )
+    out, back = report.sizes
     print(
-        f"cellctl bench bus — two processes on tcp/127.0.0.1, {args.rate:g} Hz samples for "
-        f"{args.seconds:g} s per phase, analytic IK per sample ({bus_bench.ROBOT})"
+        f"cellctl bench bus — tracker and robot as two processes on tcp/127.0.0.1 (peer, "
+        f"scouting off), {args.rate:g} Hz per leg for {args.seconds:g} s, the cellctl and raw "
+        f"legs interleaved; {out} B out, {back} B back on both; estimator + analytic IK per "
+        f"sample ({bus_bench.ROBOT}); {report.lost[0]}/{report.lost[1]} of {report.sent} "
+        "samples unanswered (cellctl/raw)"
     )
     print(report.table())
-    print(f"ratio bus / raw (median round trip): {report.ratio:.2f}")
+    print(report.ratio_line())
     print(report.jitter_line())
     return 0
