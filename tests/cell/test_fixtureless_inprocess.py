@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
-from cellctl.fixtureless import FixturelessSetup, run_fixtureless
+from cellctl.fixtureless import FixturelessSetup, calibrate_with_report, run_fixtureless
 from cellctl.planning.palette_motion import PaletteMotion
 from cellctl.robots import load_arm
 from cellctl.sensors.tracker import TrackerSpec
@@ -29,8 +31,8 @@ def test_an_ideal_tracker_draws_on_a_translating_and_turning_palette_to_a_fracti
 
 def test_jitter_is_filtered_and_not_amplified_by_the_servo_chain() -> None:
     r = _report(PaletteMotion(kind="line", speed=0.05), TrackerSpec(distortion=False))
-    assert r["palette_estimate_rms_mm"] < 0.2  # the tracker's jitter is 0.15 mm RMS
-    assert r["tip_error_rms_mm"] < 0.8
+    assert r["palette_estimate_rms_mm"] < 0.15  # the tracker's jitter is 0.15 mm RMS
+    assert r["tip_error_rms_mm"] < 0.25  # measured 0.13
 
 
 def test_uncalibrated_distortion_shows_in_the_tip_as_the_trackers_static_error() -> None:
@@ -41,25 +43,18 @@ def test_uncalibrated_distortion_shows_in_the_tip_as_the_trackers_static_error()
     assert r["tip_error_rms_mm"] < 2.5 * r["palette_estimate_rms_mm"]
 
 
-def test_the_tracker_calibration_recovers_the_source_and_removes_the_distortion() -> None:
-    """From a stop-and-go motion of the receiver on the tool: the source pose in the base (the
-    seed's unknown) and a field correction. Part of the distortion's mean over the volume is
-    indistinguishable from a shift of the source, so X_BS is found to ~1 mm, the composite far
-    better: the residual after correction is what the cell then sees."""
-    import numpy as np
-
-    from cellctl.fixtureless import calibrate
-    from cellctl.geometry import rotation_angle
-
+def test_the_calibrated_cell_draws_within_the_issue_targets() -> None:
+    """From a stop-and-go motion of the receiver on the tool (under 60 s): the source pose in
+    the base (the seed's unknown) and a field correction. X_BS's position is only as good as
+    the gauge allows (the true distortion's mean over the volume: calibration.fit); the
+    composite the cell uses is far better. With it the pen stays within 0.3 mm RMS and 1 mm."""
     setup = FixturelessSetup(motion=PaletteMotion(kind="arc", turn_rate=0.5), laps=1.0)
-    cal = calibrate(ARM, setup)
-    assert np.linalg.norm(cal.X_BS[:3, 3] - setup.X_BS[:3, 3]) < 2e-3
-    assert np.degrees(rotation_angle(cal.X_BS[:3, :3].T @ setup.X_BS[:3, :3])) < 0.2
-    assert cal.residual_after_mm < 0.25  # the issue's target for the distortion left over
-    assert cal.residual_after_mm < 0.5 * cal.residual_before_mm
-    import dataclasses
-
+    cal, report = calibrate_with_report(ARM, setup)
+    assert report.X_BS_angle_error_deg < 0.2
+    assert report.X_BS_position_error_mm == pytest.approx(report.distortion_mean_mm, abs=0.1)
+    assert report.residual_rms_mm < 0.25
+    assert report.motion_seconds < 60.0
     calibrated = run_fixtureless(ARM, dataclasses.replace(setup, calibration=cal)).report()
     uncalibrated = run_fixtureless(ARM, setup).report()
-    assert calibrated["tip_error_rms_mm"] < 0.6 * uncalibrated["tip_error_rms_mm"]
-    assert calibrated["tip_error_max_mm"] < 1.5
+    assert calibrated["tip_error_rms_mm"] < 0.3 and calibrated["tip_error_max_mm"] < 1.0
+    assert calibrated["tip_error_rms_mm"] < 0.3 * uncalibrated["tip_error_rms_mm"]

@@ -89,7 +89,7 @@ def calibrate_tracker(
     n_terms = len(monomials(s.degree))
     if X_BT.shape != X_SR.shape or X_BT.ndim != 3 or X_BT.shape[1:] != (4, 4):
         raise ValueError(f"need paired (N, 4, 4) stops, got {X_BT.shape} and {X_SR.shape}")
-    k = max(round(1.0 / s.holdout), 2) if s.holdout > 0 else len(X_BT) + 1
+    k = max(round(1.0 / s.holdout), 2)
     test = np.arange(len(X_BT)) % k == k - 1
     train = ~test
     if train.sum() < 2 * n_terms or test.sum() < 3:

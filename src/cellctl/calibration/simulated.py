@@ -1,6 +1,19 @@
 """Calibrating a simulated cell's tracker end to end: plan the stop-and-go motion, collect it
 with the simulated tracker on the tool, fit, and measure the result against the world's truth
-(which the fit never sees).
+(which the fit never sees: the truth only makes the tracker's readings, and the report).
+
+What the report measures (all against the hidden truth unless said):
+
+- X_BS_position_error_mm, X_BS_angle_error_deg: the fitted source pose against the true one.
+  Its position cannot be better than the true distortion's mean over the volume
+  (`distortion_mean_mm`, see `calibration.fit`: the gauge); X_BS_gauge_error_mm is the error
+  against the truth moved by that mean, the method's own error.
+- residual_rms_mm / _deg: the held-out stops after the correction (a real cell has this too).
+- volume_position_error_rms_mm / volume_angle_error_rms_deg: a level receiver (as on the
+  palette) at random places and headings in the box, read without jitter, through X_BS and the
+  correction, against its true pose in B: what the cell is left with. The angle includes the
+  distortion's mean rotation, which the calibration cannot see (it goes into X_TR).
+- motion_seconds: the collection's moves, settling and dwell (`calibration.collect`).
 """
 
 from __future__ import annotations
@@ -27,6 +40,7 @@ class CalibrationReport(NamedTuple):
 
     X_BS_position_error_mm: float  # [mm] |t_BS − t_BS,true|
     X_BS_angle_error_deg: float  # [deg] angle of R_BS,true⁻¹·R_BS
+    X_BS_gauge_error_mm: float  # [mm] against t_BS,true − R_BS,true·(the distortion's mean)
     distortion_mean_mm: float  # [mm] |the true position distortion's mean over the stops|
     distortion_mean_deg: float  # [deg] |its rotation error's mean| (goes into X_TR: the gauge)
     residual_rms_mm: float  # [mm] held-out stops, after the correction
@@ -102,6 +116,8 @@ def _report(
     return CalibrationReport(
         X_BS_position_error_mm=1e3 * float(np.linalg.norm(dX[:3, 3])),
         X_BS_angle_error_deg=float(np.degrees(rotation_angle(dX[:3, :3]))),
+        X_BS_gauge_error_mm=1e3
+        * float(np.linalg.norm(cal.X_BS[:3, 3] - X_BS_true[:3, 3] + X_BS_true[:3, :3] @ mean_dp)),
         distortion_mean_mm=1e3 * float(np.linalg.norm(mean_dp)),
         distortion_mean_deg=float(np.degrees(np.linalg.norm(mean_dw))),
         residual_rms_mm=r.position_mm,

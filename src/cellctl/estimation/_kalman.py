@@ -8,15 +8,18 @@ All components share the sample times, so the filters run side by side as (C, n)
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
 from cellctl.geometry import Array
 
 
+@lru_cache(maxsize=64)
 def transition(order: int, dt: float) -> tuple[Array, Array]:
     """F (n, n) and the unit-density process noise Q (n, n) over dt [s] (white noise of unit
-    power spectral density on the (n − 1)-th derivative, integrated exactly)."""
+    power spectral density on the (n − 1)-th derivative, integrated exactly). Cached: a
+    tracker's samples come at a few distinct intervals. Read-only."""
     F, Q = np.zeros((order, order)), np.zeros((order, order))
     for i in range(order):
         for j in range(i, order):
@@ -24,6 +27,7 @@ def transition(order: int, dt: float) -> tuple[Array, Array]:
         for j in range(order):
             a, b = order - 1 - i, order - 1 - j
             Q[i, j] = dt ** (a + b + 1) / ((a + b + 1) * math.factorial(a) * math.factorial(b))
+    F.flags.writeable = Q.flags.writeable = False
     return F, Q
 
 
