@@ -32,8 +32,10 @@ REST_BUDGET_S = 0.5  # [s] from the stop's start to rest: a controlled stop at t
 
 
 @pytest.fixture
-def cell() -> CellFile:
-    return load_cell(CELL_FILE).with_port(free_port_block())
+def cell(tmp_path: Path) -> CellFile:
+    # The calibration is made afresh in each test's directory (1–2 s), not in cells/.
+    cell = load_cell(CELL_FILE).with_port(free_port_block())
+    return cell.with_calibration(tmp_path / "tracker.calibration.json")
 
 
 def run(cell: CellFile, tmp_path: Path, **kwargs: Any) -> dict[str, Any]:
@@ -53,10 +55,14 @@ def test_the_cell_draws_the_ellipse_within_the_bound_and_records_every_stream(
     assert report["ended_by"] == "task done", report
     assert report["final_mode"] == "done"
     assert report["pen_down_seconds"] > 7.5  # two laps of about 4 s
-    # The ideal in-process figure is 0.13 mm; over processes with a distorted tracker (X_BS
-    # known, no correction) about 1.1 mm. Bound loosely enough for a loaded CI machine.
-    assert report["tip_error_rms_mm"] < 2.0
-    assert report["tip_error_max_mm"] < 4.0
+    # The targets, with the default simulated Fastrak (distortion on), calibrated by
+    # this run: measured 0.16 mm RMS / 0.34 mm max (with X_BS known exactly but no correction
+    # of the field, 1.1 mm RMS).
+    assert report["calibration"]["made_now"]
+    assert report["calibration"]["residual_rms_mm"] <= 0.25
+    assert report["calibration"]["motion_seconds"] <= 60.0
+    assert report["tip_error_rms_mm"] <= 0.3
+    assert report["tip_error_max_mm"] <= 1.0
     assert all(code == 0 for code in report["exit_codes"].values()), report["exit_codes"]
     recording = Path(report["recording"])
     present = set(topics(recording))

@@ -1,17 +1,69 @@
 """The cell's tracker calibration: made once (`cellctl calibrate tracker CELL.toml`, or by the
-first `cellctl run` that finds the file missing), then read by the robot device."""
+first `cellctl run` that finds the file missing), then read by the robot device.
+
+In a simulated cell the calibration runs the stop-and-go collection against the same simulated
+tracker the tracker device runs (same spec, same seed: the same field), the receiver on the
+tool, and compares what it found with the world's hidden truth. A real tracker would be
+calibrated the same way with the robot moving; that needs the robot's driver, which does not
+exist yet.
+"""
 
 from __future__ import annotations
 
 import logging
+from pathlib import Path
 from typing import Any
 
+from cellctl.calibration import calibrate_simulated_cell, load_calibration, save_calibration
 from cellctl.cell.config import CellFile
+from cellctl.devices.tracker import TrackerDeviceConfig, tracker_spec
+from cellctl.errors import ConfigError
+from cellctl.robots import load_arm
 
 logger = logging.getLogger("cellctl.cell")
 
 
+def calibrate_cell(cell: CellFile, *, progress: bool, path: Path | None = None) -> dict[str, Any]:
+    """Calibrate the cell's tracker and write the calibration file; return the figures."""
+    target = path or cell.calibration
+    if target is None:
+        raise ConfigError(f"{cell.path} [cell].calibration: no calibration file named")
+    tracker = TrackerDeviceConfig.from_mapping(cell.device_config("tracker"), "tracker")
+    if tracker.sensor != "fastrak-sim":
+        raise ConfigError(
+            f"{cell.path} [tracker].sensor = {tracker.sensor!r}: only the simulated Fastrak can "
+            "be calibrated for now (a real one needs the robot's driver to move the receiver)"
+        )
+    arm = load_arm(str(cell.tables["robot"].get("robot", "crs-a255")))
+    calibration, report = calibrate_simulated_cell(
+        arm, tracker_spec(tracker), cell.X_BS, cell.X_BW, progress=progress
+    )
+    save_calibration(calibration, target)
+    logger.info(
+        "calibrated: X_BS to %.2f mm / %.3f deg of the truth; %.3f mm RMS left (held out); "
+        "%.0f s of motion; written to %s",
+        report.X_BS_position_error_mm,
+        report.X_BS_angle_error_deg,
+        report.residual_rms_mm,
+        report.motion_seconds,
+        target,
+    )
+    return {"file": str(target), "made_now": True, **report._asdict()}
+
+
 def ensure_calibration(cell: CellFile, *, progress: bool) -> dict[str, Any]:
+    """The calibration's figures; made first if the cell names a file that is not there."""
     if cell.calibration is None:
         return {"file": None, "note": "no calibration named: X_BS taken as known exactly"}
-    raise NotImplementedError("calibration files: landing with the calibration work")
+    if not cell.calibration.exists():
+        logger.info("no calibration at %s: calibrating the tracker first", cell.calibration)
+        return calibrate_cell(cell, progress=progress)
+    calibration = load_calibration(cell.calibration)
+    return {
+        "file": str(cell.calibration),
+        "made_now": False,
+        "residual_rms_mm": calibration.residual_after_mm,
+        "residual_rigid_only_rms_mm": calibration.residual_before_mm,
+        "motion_seconds": calibration.motion_seconds,
+        "stops": calibration.stops,
+    }

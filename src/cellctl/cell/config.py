@@ -92,6 +92,9 @@ class CellFile:
     def with_task(self, task: Path) -> CellFile:
         return _replace(self, task=task)
 
+    def with_calibration(self, calibration: Path | None) -> CellFile:
+        return _replace(self, calibration=calibration)
+
     def device_config(self, kind: str, *, use_correction: bool = True) -> dict[str, Any]:
         """The JSON-able table a device process is started with."""
         table = dict(self.tables.get(kind, {}))

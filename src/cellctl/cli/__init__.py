@@ -6,10 +6,20 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from cellctl.cli import bench, demo, experiment, kin, model, replay, robot, run
+from cellctl.cli import bench, calibrate, demo, experiment, kin, model, replay, robot, run
 from cellctl.errors import CellctlError
 
-COMMANDS = (robot, kin, model, bench, demo, experiment, run, replay)  # each: register(subparsers)
+COMMANDS = (
+    robot,
+    kin,
+    model,
+    bench,
+    demo,
+    experiment,
+    calibrate,
+    run,
+    replay,
+)  # each: register(subparsers)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -118,7 +118,7 @@ class RobotDevice:
         arm = load_arm(c.robot)
         X_BS, correct = c.X_BS, None
         if c.calibration:
-            from cellctl.calibration.tracker import load_calibration
+            from cellctl.calibration import load_calibration
 
             calibration = load_calibration(Path(c.calibration))
             X_BS = calibration.X_BS

@@ -70,20 +70,28 @@ class TrackerDeviceConfig:
         return config
 
 
-def sensor_model(config: TrackerDeviceConfig, where: str = "tracker") -> SensorModel:
-    """The sensor model the config names, its spec validated."""
+def tracker_spec(config: TrackerDeviceConfig, where: str = "tracker") -> TrackerSpec:
+    """The simulated Fastrak's spec from the config's `spec` table."""
     spec = dict(config.spec)
+    for name in ("volume_center_S", "volume_half_size"):
+        if name in spec:
+            spec[name] = tuple(spec[name])
     try:
-        if config.sensor == "lps-sim":
-            from cellctl.sensors.lps import LpsSpec, SimulatedLps
-
-            return SimulatedLps(LpsSpec(**spec))
-        for name in ("volume_center_S", "volume_half_size"):
-            if name in spec:
-                spec[name] = tuple(spec[name])
-        return SimulatedTracker(TrackerSpec(**spec))
+        return TrackerSpec(**spec)
     except TypeError as error:
         raise ConfigError(f"{where}.spec: {error}") from None
+
+
+def sensor_model(config: TrackerDeviceConfig, where: str = "tracker") -> SensorModel:
+    """The sensor model the config names, its spec validated."""
+    if config.sensor == "lps-sim":
+        from cellctl.sensors.lps import LpsSpec, SimulatedLps
+
+        try:
+            return SimulatedLps(LpsSpec(**dict(config.spec)))
+        except TypeError as error:
+            raise ConfigError(f"{where}.spec: {error}") from None
+    return SimulatedTracker(tracker_spec(config, where))
 
 
 def interpolate_pose(t: float, t0: float, X0: Array, t1: float, X1: Array) -> Array:

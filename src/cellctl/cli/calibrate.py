@@ -1,0 +1,41 @@
+"""`cellctl calibrate tracker CELL.toml`: find the tracker source's pose in the robot base and a
+correction of the field's distortion, from robot motions with a receiver on the tool; write the
+cell's calibration file and print the residual."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+from typing import Any
+
+from cellctl.cell.calibrate import calibrate_cell
+from cellctl.cell.config import load_cell
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser("calibrate", help="calibrate a cell's sensors")
+    csub = p.add_subparsers(dest="calibrate_command", required=True, metavar="WHAT")
+    t = csub.add_parser("tracker", help="the tracker source pose X_BS and its field correction")
+    t.add_argument("cell", type=Path, help="cell file, e.g. cells/fixtureless.toml")
+    t.add_argument("-o", "--output", type=Path, default=None, help="instead of the cell's file")
+    t.add_argument("--json", type=Path, default=None, help="write the figures as JSON")
+    t.set_defaults(run=_tracker)
+
+
+def _tracker(args: argparse.Namespace) -> int:
+    logging.basicConfig(level=logging.INFO, format="cellctl: %(message)s")
+    cell = load_cell(args.cell)
+    figures = calibrate_cell(cell, progress=sys.stderr.isatty(), path=args.output)
+    if args.json is not None:
+        args.json.write_text(json.dumps(figures, indent=2) + "\n")
+    print(
+        f"{cell.name}: X_BS within {figures['X_BS_position_error_mm']:.2f} mm and "
+        f"{figures['X_BS_angle_error_deg']:.3f} deg of the truth; distortion left "
+        f"{figures['residual_rms_mm']:.3f} mm RMS on held-out stops (rigid fit alone "
+        f"{figures['residual_rigid_only_rms_mm']:.3f}); {figures['motion_seconds']:.0f} s of "
+        f"motion; written to {figures['file']}"
+    )
+    return 0
