@@ -2,26 +2,29 @@
 
 Two real processes on tcp/127.0.0.1 (peer mode, scouting off, as a cell runs): this one plays
 the tracker, a child (``python -m cellctl.bench.bus --role robot``) the robot device. Two legs
-run interleaved, half a sample period apart, so both see the same machine load:
+alternate, evenly spaced (a pose, half a period later a ping), so both see the same load:
 
-- cellctl: the tracker stamps a `PoseSample` (X_SR on a circle), builds, encodes and publishes
+- cellctl: the tracker stamps a `PoseSample` (X_SR on a circle), builds and encodes it and puts
   it. The robot reacts in its subscriber callback (event-driven, see docs/bus-latency.md): the
   bus decodes and validates it, `RobotCore.tracker_sample` folds it into the palette estimator,
   the setpoint X_BP̂(now)·p_P goes through `Arm.ik` (nearest the last solution, as
-  `JointTargets` does), and a `JointState` with the sample's stamp is built, encoded and
-  published. The tracker decodes it and takes now − stamp: the round trip.
+  `JointTargets` does), and a `JointState` with the sample's stamp is built, encoded and put.
+  The tracker's bus decodes and validates it; now − stamp is the round trip.
 - raw: the same two sessions, publishers declared with the same encoding, payloads of the same
   sizes (an 8-byte stamp padded to the encoded PoseSample out, to the encoded JointState back);
   the robot's callback answers at once. No codec, no validation, no work.
 
-The robot also stamps, on the same host's monotonic clock, when each sample reached its
-callback and when each stage ended, so the round trip splits into the legs and stages. Last, the
+Both processes stamp each stage on the host's monotonic clock, so the round trip splits into
+tracker build+encode, the wire out (zenoh, and for cellctl the decode and validation), the
+estimator, the IK, the reply's build+encode and the wire back. (`Publisher.put` is a type
+check, `encode` and `put_raw`; the bench calls the last two to stamp between them.) Last, the
 child runs a 1 kHz servo loop (`ArmLoop.tick` each period) and reports its period error.
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import math
 import struct
@@ -60,38 +63,38 @@ STAMP = struct.Struct("<d")
 RT_BUS = "round trip, cellctl (sample → IK setpoint → back)"
 RT_RAW = "round trip, raw zenoh (same sizes)"
 RT_LAYER = "round trip, cellctl less estimator + IK"
-OUT_BUS = "out: put returned → robot callback, cellctl"
-OUT_RAW = "out: put returned → robot callback, raw"
-BACK_BUS = "back: put returned → tracker callback, cellctl"
-BACK_RAW = "back: put returned → tracker callback, raw"
-SEND_BUS = "tracker: PoseSample built, encoded, put"
-SEND_RAW = "tracker: stamp packed, put (raw)"
+SEND_BUS = "tracker: PoseSample built, encoded"
+SEND_RAW = "tracker: stamp packed (raw)"
+OUT_BUS = "out: put → robot callback (decoded, valid)"
+OUT_RAW = "out: put → robot callback (raw)"
 STAGE_ESTIMATE = "robot: estimator update"
 STAGE_IK = "robot: X_BP̂(now) and IK"
-REPLY_BUS = "robot: JointState built, encoded, put"
-REPLY_RAW = "robot: pong put (raw)"
+REPLY_BUS = "robot: JointState built, encoded"
+REPLY_RAW = "robot: reply padded (raw)"
+BACK_BUS = "back: put → tracker callback (decoded, valid)"
+BACK_RAW = "back: put → tracker callback (raw)"
 ROWS = (
     RT_BUS,
     RT_RAW,
     RT_LAYER,
-    OUT_BUS,
-    OUT_RAW,
-    BACK_BUS,
-    BACK_RAW,
     SEND_BUS,
     SEND_RAW,
+    OUT_BUS,
+    OUT_RAW,
     STAGE_ESTIMATE,
     STAGE_IK,
     REPLY_BUS,
     REPLY_RAW,
+    BACK_BUS,
+    BACK_RAW,
 )
 BASELINES = {
     RT_BUS: RT_RAW,
     RT_LAYER: RT_RAW,
-    OUT_BUS: OUT_RAW,
-    BACK_BUS: BACK_RAW,
     SEND_BUS: SEND_RAW,
+    OUT_BUS: OUT_RAW,
     REPLY_BUS: REPLY_RAW,
+    BACK_BUS: BACK_RAW,
 }
 TARGET_RATIO_P99 = 1.5  # cellctl round trip / raw round trip at p99
 TARGET_JITTER_P99 = 200e-6  # [s] servo period error at 1 kHz
@@ -183,22 +186,24 @@ def robot_main(port: int, servo_seconds: float, pong_bytes: int) -> int:
             q = arm.ik(pitch_roll_target(p_B, 0.0, 0.0), q_last[0])[0]
             q_last[0] = q
             t_solved = now()
-            setpoints.put(JointState(stamp=sample.stamp, q=tuple(q.tolist())))
-            t_sent = now()
+            payload = encode(JointState(stamp=sample.stamp, q=tuple(q.tolist())))
+            t_put = now()
+            setpoints.put_raw(payload)  # put() is a type check, encode and put_raw
             with lock:
-                stages.append((sample.stamp, t_in, t_estimated, t_solved, t_sent))
+                stages.append((sample.stamp, t_in, t_estimated, t_solved, t_put))
 
         session = bus._session  # the bus's own session, for the raw leg
         pong = session.declare_publisher(PONG_KEY, encoding=ENCODING)
         pad = bytes(pong_bytes - STAMP.size)
 
         def on_ping(sample: Any) -> None:
-            t_in = now()
             stamp = sample.payload.to_bytes()[: STAMP.size]
-            pong.put(stamp + pad)
-            t_sent = now()
+            t_in = now()  # the payload read, as the bus's callback has it decoded
+            payload = stamp + pad
+            t_put = now()
+            pong.put(payload)
             with lock:
-                raw.append((STAMP.unpack(stamp)[0], t_in, t_sent))
+                raw.append((STAMP.unpack(stamp)[0], t_in, t_put))
 
         ping = session.declare_subscriber(PING_KEY, on_ping)
         bus.subscribe(POSE_KEY, PoseSample, on_pose)
@@ -236,6 +241,7 @@ class BusBenchReport:
     sizes: tuple[int, int]  # [B] payload out (pose) and back (setpoint), both legs
     sent: int  # samples per leg
     lost: tuple[int, int]  # samples with no answer: cellctl, raw
+    overlaps: int  # round trips still in flight when the next sample was sent
 
     def row(self, name: str) -> Row:
         return next(r for r in self.rows if r.name == name)
@@ -257,6 +263,11 @@ class BusBenchReport:
                 f"{r.percentile(99) * 1e6:>8.1f} {len(r.samples):>6}{ratios}"
             )
         return "\n".join(lines)
+
+    def busy(self) -> bool:
+        """Whether the machine got in the way: more than 2 % of the round trips ran into the
+        next sample (or got no answer), so the tails say more about the load than the bus."""
+        return self.overlaps + sum(self.lost) > 0.02 * self.sent
 
     def ratio_line(self) -> str:
         p99 = self.ratio(RT_BUS, 99)
@@ -280,20 +291,28 @@ class BusBenchReport:
         )
 
 
-def _stream(rate_hz: float, seconds: float, puts: Sequence[Callable[[float], None]]) -> int:
-    """Call each of `puts` with now() once per period of rate_hz, spread evenly over the period,
-    for `seconds`, on absolute deadlines; the number of periods."""
+def _stream(
+    rate_hz: float, seconds: float, puts: Sequence[tuple[float, Callable[[float], None]]]
+) -> int:
+    """For `seconds`, once per period of rate_hz, call each put(now()) of `puts` at its offset
+    (a fraction of the period), on absolute deadlines; the number of periods."""
     period = 1.0 / rate_hz
-    offsets = [i * period / len(puts) for i in range(len(puts))]
     start = now() + period
     n = max(1, int(seconds * rate_hz))
     for k in range(n):
-        for offset, put in zip(offsets, puts, strict=True):
-            delay = start + k * period + offset - now()
+        for offset, put in puts:
+            delay = start + (k + offset) * period - now()
             if delay > 0.0:
                 time.sleep(delay)
             put(now())
     return n
+
+
+def _overlaps(*legs: dict[float, float]) -> int:
+    """How many round trips were still in flight when the next sample (of either leg) was sent;
+    `legs` map stamp → answer time."""
+    trips = sorted(item for leg in legs for item in leg.items())
+    return sum(1 for (_, end), (start, _) in itertools.pairwise(trips) if end > start)
 
 
 def _start_hub() -> tuple[Bus, int]:
@@ -317,7 +336,7 @@ def _array(values: list[float], what: str) -> Array:
 
 
 def run(
-    *, rate_hz: float = 500.0, seconds: float = 4.0, servo_seconds: float = 3.0
+    *, rate_hz: float = 300.0, seconds: float = 4.0, servo_seconds: float = 3.0
 ) -> BusBenchReport:
     """Both legs interleaved at `rate_hz` for `seconds`, then `servo_seconds` of the 1 kHz
     servo loop in the robot process."""
@@ -340,7 +359,7 @@ def run(
         raise
     back: dict[float, float] = {}  # stamp → when the setpoint was back (decoded)
     raw_back: dict[float, float] = {}  # stamp → when the pong was back
-    put: dict[float, float] = {}  # stamp → when the tracker's put returned
+    put: dict[float, float] = {}  # stamp → when the tracker's put was called
     raw_put: dict[float, float] = {}
     try:
         with bus:
@@ -366,15 +385,17 @@ def run(
             pad = bytes(ping_bytes - STAMP.size)
 
             def put_pose(t: float) -> None:
-                poses.put(tracker_sample(t))
+                payload = encode(tracker_sample(t))
                 put[t] = now()
+                poses.put_raw(payload)  # put() is a type check, encode and put_raw
 
             def put_ping(t: float) -> None:
-                ping.put(STAMP.pack(t) + pad)
+                payload = STAMP.pack(t) + pad
                 raw_put[t] = now()
+                ping.put(payload)
 
             t_start = now()
-            sent = _stream(rate_hz, seconds, [put_pose, put_ping])
+            sent = _stream(rate_hz, seconds, [(0.0, put_pose), (0.5, put_ping)])
             time.sleep(0.2)
             pong_sub.undeclare()
             ping.undeclare()
@@ -389,7 +410,7 @@ def run(
     summary = json.loads(out.strip().splitlines()[-1])
     keep = t_start + WARMUP if seconds > 3 * WARMUP else -math.inf
     columns: dict[str, list[float]] = {name: [] for name in ROWS}
-    for stamp, t_in, t_estimated, t_solved, t_sent in summary["stages"]:
+    for stamp, t_in, t_estimated, t_solved, t_put in summary["stages"]:
         if stamp < keep or stamp not in back:
             continue
         t_back = back[stamp]
@@ -399,18 +420,19 @@ def run(
         columns[OUT_BUS].append(t_in - put[stamp])
         columns[STAGE_ESTIMATE].append(t_estimated - t_in)
         columns[STAGE_IK].append(t_solved - t_estimated)
-        columns[REPLY_BUS].append(t_sent - t_solved)
-        columns[BACK_BUS].append(t_back - t_sent)
-    for stamp, t_in, t_sent in summary["raw"]:
+        columns[REPLY_BUS].append(t_put - t_solved)
+        columns[BACK_BUS].append(t_back - t_put)
+    for stamp, t_in, t_put in summary["raw"]:
         if stamp < keep or stamp not in raw_back:
             continue
         columns[RT_RAW].append(raw_back[stamp] - stamp)
         columns[SEND_RAW].append(raw_put[stamp] - stamp)
         columns[OUT_RAW].append(t_in - raw_put[stamp])
-        columns[REPLY_RAW].append(t_sent - t_in)
-        columns[BACK_RAW].append(raw_back[stamp] - t_sent)
+        columns[REPLY_RAW].append(t_put - t_in)
+        columns[BACK_RAW].append(raw_back[stamp] - t_put)
     rows = [Row(name, _array(columns[name], name)) for name in ROWS]
     lost = (sent - len(back), sent - len(raw_back))
+    overlaps = _overlaps(back, raw_back)
     return BusBenchReport(
         rows,
         np.asarray(summary["jitter"], dtype=float),
@@ -419,6 +441,7 @@ def run(
         (ping_bytes, pong_bytes),
         sent,
         lost,
+        overlaps,
     )
 
 

@@ -61,7 +61,7 @@ def register(sub: Any) -> None:
     b.add_argument(
         "--seconds", type=float, default=4.0, help="[s] of samples, both legs interleaved"
     )
-    b.add_argument("--rate", type=float, default=500.0, help="[Hz] tracker sample rate, per leg")
+    b.add_argument("--rate", type=float, default=300.0, help="[Hz] tracker sample rate, per leg")
     b.add_argument("--servo-seconds", type=float, default=3.0, help="[s] of the 1 kHz servo loop")
     b.set_defaults(run=_bus)
 
@@ -129,9 +129,14 @@ def _bus(args: argparse.Namespace) -> int:
         f"scouting off), {args.rate:g} Hz per leg for {args.seconds:g} s, the cellctl and raw "
         f"legs interleaved; {out} B out, {back} B back on both; estimator + analytic IK per "
         f"sample ({bus_bench.ROBOT}); {report.lost[0]}/{report.lost[1]} of {report.sent} "
-        "samples unanswered (cellctl/raw)"
+        f"samples unanswered (cellctl/raw), {report.overlaps} round trips overlapping the next"
     )
     print(report.table())
     print(report.ratio_line())
+    if report.busy():
+        print(
+            "note: the machine was busy (round trips ran into the next sample); the p99s and "
+            "their ratios say more about the load than the bus — run it again"
+        )
     print(report.jitter_line())
     return 0
