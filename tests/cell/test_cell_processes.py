@@ -17,6 +17,7 @@ from typing import Any
 import pytest
 from tests.cell.ports import free_port_block
 
+from cellctl.bus import clock
 from cellctl.bus.keys import key
 from cellctl.bus.messages import EStop
 from cellctl.cell.config import CellFile, load_cell
@@ -88,7 +89,7 @@ def test_a_stale_tracker_stops_the_robot_within_its_budget(cell: CellFile, tmp_p
     def freeze_tracker(control: PhaseControl) -> None:
         if "at" not in frozen and drawing_for(1.0)(control):
             os.kill(control.processes["tracker"].process.pid, signal.SIGSTOP)
-            frozen["at"] = control.elapsed
+            frozen["at"], frozen["clock"] = control.elapsed, clock.now()
         elif "at" in frozen and control.mode == "holding" and "thawed" not in frozen:
             os.kill(control.processes["tracker"].process.pid, signal.SIGCONT)
             frozen["thawed"] = control.elapsed
@@ -98,10 +99,8 @@ def test_a_stale_tracker_stops_the_robot_within_its_budget(cell: CellFile, tmp_p
     (stop,) = report["stops"]
     assert stop["ended_in"] == "holding"
     assert stop["at_rest_after_s"] < REST_BUDGET_S
-    last_sample = max(
-        m.stamp for t, m in read_bus_messages(Path(report["recording"])) if t.endswith(f"/{POSE}")
-    )
-    assert stop["began"] - last_sample < STALE_BUDGET_S + 1 / 120
+    # From the freeze (the tracker's last sample left at most a period before it) to the stop.
+    assert 2 / 120 < stop["began"] - frozen["clock"] < STALE_BUDGET_S
 
 
 def test_a_killed_plotter_stops_the_robot(cell: CellFile, tmp_path: Path) -> None:
