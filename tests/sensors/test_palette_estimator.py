@@ -157,6 +157,18 @@ def test_the_estimator_needs_a_sample_first() -> None:
         PaletteEstimator().pose(0.0)
 
 
+def test_a_sample_that_is_not_finite_is_refused() -> None:
+    est = PaletteEstimator()
+    est.update(0.0, np.eye(4))
+    bad = np.eye(4)
+    bad[0, 3] = np.nan
+    with pytest.raises(ValueError, match="not finite"):
+        est.update(0.01, bad)
+    with pytest.raises(ValueError, match="not finite"):
+        est.update(math.inf, np.eye(4))
+    assert est.last_stamp == 0.0
+
+
 @pytest.mark.parametrize(
     ("changes", "field"),
     [

@@ -209,6 +209,10 @@ def test_a_calibration_file_round_trips(calibration: TrackerCalibration, tmp_pat
     X = transform(rot_z(0.4), [0.35, 0.3, 0.06])
     np.testing.assert_allclose(back.correct(X), calibration.correct(X), atol=1e-15)
     assert not list(tmp_path.glob("*.tmp"))  # written atomically
+    bare = dataclasses.replace(calibration, correction=None, collection=None, motion_seconds=None)
+    back = load_calibration(save_calibration(bare, tmp_path / "rigid.json"))
+    assert back.correction is None and back.collection is None and back.motion_seconds is None
+    np.testing.assert_array_equal(back.correct(X), X)
 
 
 def _mutated(doc: dict[str, Any], path: tuple[str, ...], value: object) -> dict[str, Any]:

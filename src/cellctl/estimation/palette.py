@@ -101,7 +101,10 @@ class PaletteEstimator:
         return self._stamp
 
     def update(self, stamp: float, X_SR: Array) -> None:
-        """Fold in one sample taken at `stamp` [s]; X_SR (4, 4) [m]."""
+        """Fold in one sample taken at `stamp` [s]; X_SR (4, 4) [m]. A sample that is not
+        finite is refused (ValueError): it would poison the filter for good."""
+        if not (math.isfinite(stamp) and np.all(np.isfinite(X_SR[:3, :4]))):
+            raise ValueError(f"tracker sample at stamp {stamp} is not finite: {X_SR[:3].tolist()}")
         if self._stamp is None:
             self._R = np.array(X_SR[:3, :3], dtype=float)
             self._kf.reset(
