@@ -21,7 +21,7 @@ Two regimes, chosen by what the caller gives:
 from __future__ import annotations
 
 from enum import Enum
-from typing import NamedTuple
+from typing import NamedTuple, overload
 
 import numpy as np
 import ruckig
@@ -32,6 +32,7 @@ from cellctl.geometry import Array
 
 VELOCITY_CUTOFF_HZ = 20.0  # [Hz] low-pass on a stepping target's velocity (kp undoes its lag)
 STEPPING_HOLD = 200  # ticks a stepping target keeps the velocity mode after its last step
+PREVIEW_STRETCH = 3.0  # a preview planned longer than this × its horizon is given up
 
 
 class StreamResult(Enum):
@@ -156,24 +157,45 @@ class SetpointStream:
             # 0.14 rad/s stale velocity lagged the tip by 3 mm at a stroke's start).
             self._v_smooth = None
         else:
-            # A stepping target (a sensor's samples): steer the velocity, aimed at the tick before.
-            q_aim, v_aim, _ = self._previous if self._previous is not None else (qt, vt, at)
-            self._previous = (qt, vt, at)
-            # The target's velocity through a low-pass: a stepping target's is noisy too.
-            self._v_smooth = (
-                v_aim
-                if self._v_smooth is None
-                else self._v_smooth + self._v_alpha * (v_aim - self._v_smooth)
-            )
-            v_cmd = self._v_smooth + self.kp * (q_aim - np.array(inp.current_position))
-            inp.control_interface = ruckig.ControlInterface.Velocity
-            inp.target_velocity = np.clip(v_cmd, -self._v_max, self._v_max).tolist()
-            # Not the target's acceleration: a stepping target's is noise (5 rad/s² from 0.02 mm
-            # steps, measured), and ruckig would chase it.
-            inp.target_acceleration = self._zero
+            self._steer_velocity(qt, vt, at)
+            return self._step(limited)
+        setpoint = self._step(limited, previewing=inp.minimum_duration is not None)
+        if setpoint is not None:
+            return setpoint
+        # The preview's plan ran long: time synchronization had stretched every joint to the
+        # slowest one's plan (measured: an 11 ms catch-up became a 260 ms plan, re-planned every
+        # tick, diverging 57 mrad on the elbow). Follow the target as a stepping one instead.
+        self._stepping = STEPPING_HOLD
+        inp.minimum_duration = None
+        self._steer_velocity(qt, vt, at)
         return self._step(limited)
 
-    def _step(self, limited: bool) -> Setpoint:
+    def _steer_velocity(self, qt: Array, vt: Array, at: Array) -> None:
+        """Set up a velocity-interface step towards a stepping target (a sensor's samples),
+        aimed at the tick before."""
+        inp = self._inp
+        q_aim, v_aim, _ = self._previous if self._previous is not None else (qt, vt, at)
+        self._previous = (qt, vt, at)
+        # The target's velocity through a low-pass: a stepping target's is noisy too.
+        self._v_smooth = (
+            v_aim
+            if self._v_smooth is None
+            else self._v_smooth + self._v_alpha * (v_aim - self._v_smooth)
+        )
+        v_cmd = self._v_smooth + self.kp * (q_aim - np.array(inp.current_position))
+        inp.control_interface = ruckig.ControlInterface.Velocity
+        inp.target_velocity = np.clip(v_cmd, -self._v_max, self._v_max).tolist()
+        # Not the target's acceleration: a stepping target's is noise (5 rad/s² from 0.02 mm
+        # steps, measured), and ruckig would chase it.
+        inp.target_acceleration = self._zero
+
+    @overload
+    def _step(self, limited: bool) -> Setpoint: ...
+    @overload
+    def _step(self, limited: bool, *, previewing: bool) -> Setpoint | None: ...
+    def _step(self, limited: bool, *, previewing: bool = False) -> Setpoint | None:
+        """One ruckig update; None (nothing changed) when `previewing` and the plan came out
+        longer than PREVIEW_STRETCH times the preview's minimum duration."""
         inp = self._inp
         try:
             result = self._otg.update(inp, self._out)
@@ -184,6 +206,8 @@ class SetpointStream:
                 f"ruckig refused the setpoint update: {result} (target {inp.target_position})"
             )
         out = self._out
+        if previewing and out.trajectory.duration > PREVIEW_STRETCH * inp.minimum_duration:
+            return None
         out.pass_to_input(inp)
         return Setpoint(
             np.array(out.new_position),
