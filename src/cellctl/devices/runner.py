@@ -14,6 +14,7 @@ pace with the wall clock (the robot, the plotter) steps itself as many times as 
 from __future__ import annotations
 
 import logging
+import os
 import threading
 from typing import Protocol
 
@@ -28,6 +29,7 @@ from cellctl.devices.streams import STATUS
 logger = logging.getLogger("cellctl.devices")
 
 STATUS_PERIOD = 1.0  # [s] between heartbeats
+PRIORITY = -10  # nice value asked for: a device's loop keeps its period on a busy machine
 SHUTDOWN_TIMEOUT = 10.0  # [s] a device that cannot reach a safe state by then is left anyway
 
 
@@ -58,6 +60,7 @@ def run_device(
 ) -> int:
     """Run `device` until signalled (SIGTERM/SIGINT), `stop` is set, `duration` [s] passes, or it
     finishes; return the exit code (0: left in a safe state)."""
+    _raise_priority(device.name)
     with stop_on_signals() as signalled, Bus(bus_config) as bus:
         asked = stop or threading.Event()
         start = clock.now()
@@ -102,3 +105,12 @@ def run_device(
                 next_tick = clock.now()  # overrun: start the next period now, don't burst
         logger.info("%s: down after %d periods", device.name, ticks)
     return 0
+
+
+def _raise_priority(name: str) -> None:
+    """Ask the scheduler to favour this process (as a real cell's control loops would be);
+    without the privilege the device runs at normal priority and says so."""
+    try:
+        os.setpriority(os.PRIO_PROCESS, 0, PRIORITY)
+    except OSError as error:
+        logger.info("%s: normal priority (nice %d refused: %s)", name, PRIORITY, error.strerror)

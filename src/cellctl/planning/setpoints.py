@@ -182,7 +182,12 @@ class SetpointStream:
             if self._v_smooth is None
             else self._v_smooth + self._v_alpha * (v_aim - self._v_smooth)
         )
-        v_cmd = self._v_smooth + self.kp * (q_aim - np.array(inp.current_position))
+        # The correction is kp·e near the target, and far from it no faster than a stop at half
+        # the acceleration limit could brake (√(a·|e|)): a plain kp·e on a large error drives
+        # the jerk-limited velocity loop into a limit cycle (measured: 0.22 rad after 3 s).
+        e = q_aim - np.array(inp.current_position)
+        brake = np.sqrt(self._a_max * np.abs(e))
+        v_cmd = self._v_smooth + np.sign(e) * np.minimum(self.kp * np.abs(e), brake)
         inp.control_interface = ruckig.ControlInterface.Velocity
         inp.target_velocity = np.clip(v_cmd, -self._v_max, self._v_max).tolist()
         # Not the target's acceleration: a stepping target's is noise (5 rad/s² from 0.02 mm
