@@ -53,8 +53,11 @@ def test_registry_holds_every_kind() -> None:
     assert kinds["pose"] is PoseSample
     assert kinds["status"] is Status
     assert kinds["estop"] is EStop
+    assert {"task_point", "robot_mode", "command"} <= set(kinds)
     assert message_type("pose") is PoseSample
-    with pytest.raises(MessageError, match="unknown message kind; known: estop, joint_state"):
+    with pytest.raises(
+        MessageError, match="unknown message kind; known: command, estop, joint_state"
+    ):
         message_type("twist")
 
 

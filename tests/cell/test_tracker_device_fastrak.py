@@ -53,9 +53,14 @@ def test_the_device_publishes_what_the_fastrak_measured() -> None:
     assert np.all(np.diff(stamps) > 0)
     assert 0.9 / 120 < np.median(np.diff(stamps)) < 1.1 / 120
     sent_t = np.array([h.t_sample for h in history])
+    offsets = []
     for message in received[10:]:
         i = int(np.argmin(np.abs(sent_t - message.stamp)))
-        assert abs(sent_t[i] - message.stamp) < 2e-3  # the stamp is the sampling time
+        offsets.append(message.stamp - sent_t[i])
         X = pose_matrix(message)
         np.testing.assert_allclose(X[:3, 3], history[i].X_SR[:3, 3], atol=2e-4)  # 0.01 cm steps
         np.testing.assert_allclose(X[:3, :3], history[i].X_SR[:3, :3], atol=5e-3)
+    # The stamp is the sampling time, not the arrival (4 ms of device latency and the wire
+    # later): the driver's grid puts it within a fraction of a period of the emulator's.
+    assert abs(float(np.median(offsets))) < 1e-3
+    assert float(np.max(np.abs(offsets))) < 3.5e-3
