@@ -15,7 +15,7 @@ import dataclasses
 import math
 import numbers
 import typing
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -68,6 +68,56 @@ def _coerce(kind: str, name: str, tp: Any, value: object) -> object:
     raise TypeError(f"{kind}.{name}: unsupported message field type {tp!r}")  # a schema bug
 
 
+_CHECKERS: dict[type[Message], tuple[tuple[str, Callable[[object], object]], ...]] = {}
+
+
+def _checker(kind: str, name: str, tp: Any) -> Callable[[object], object]:
+    """`_coerce` for one field, with a fast path for values already of the stored type (a
+    float that is finite, a tuple or list of finite floats of the right length); anything else
+    goes through `_coerce`, which converts it or names what is wrong."""
+    if tp is float:
+
+        def check_float(value: object) -> object:
+            if type(value) is float and math.isfinite(value):
+                return value
+            return _coerce_float(kind, name, value)
+
+        return check_float
+    if typing.get_origin(tp) is tuple:
+        args = typing.get_args(tp)
+        n = None if args[-1] is Ellipsis else len(args)
+
+        def check_floats(value: object) -> object:
+            # a sum is finite only if every term is (one that overflows takes the long way)
+            if (
+                (type(value) is tuple or type(value) is list)
+                and (n is None or len(value) == n)
+                and all(type(v) is float for v in value)
+                and math.isfinite(sum(value))
+            ):
+                return tuple(value)
+            return _coerce(kind, name, tp, value)
+
+        return check_floats
+    if tp is str or tp is bool:
+
+        def check_exact(value: object) -> object:
+            if type(value) is tp:
+                return value
+            return _coerce(kind, name, tp, value)
+
+        return check_exact
+    return lambda value: _coerce(kind, name, tp, value)
+
+
+def _checkers(cls: type[Message]) -> tuple[tuple[str, Callable[[object], object]], ...]:
+    cached = _CHECKERS.get(cls)
+    if cached is None:
+        cached = tuple((name, _checker(cls.kind, name, tp)) for name, tp in _field_types(cls))
+        _CHECKERS[cls] = cached
+    return cached
+
+
 @dataclass(frozen=True)
 class Message:
     """Base of every bus message. Subclasses declare ``kind`` as a class keyword."""
@@ -87,8 +137,9 @@ class Message:
         _REGISTRY[kind] = cls
 
     def __post_init__(self) -> None:
-        for name, tp in _field_types(type(self)):
-            object.__setattr__(self, name, _coerce(self.kind, name, tp, getattr(self, name)))
+        fields = self.__dict__
+        for name, check in _checkers(type(self)):
+            fields[name] = check(fields[name])
         if self.stamp < 0.0:
             raise MessageError(self.kind, "stamp", "is negative; stamps are ≥ 0", value=self.stamp)
         self._check()
@@ -155,7 +206,8 @@ class PoseSample(Message, kind="pose"):
     child: str  # frame whose pose this is
 
     def _check(self) -> None:
-        norm = math.sqrt(sum(c * c for c in self.quaternion))
+        x, y, z, w = self.quaternion
+        norm = math.sqrt(x * x + y * y + z * z + w * w)
         if abs(norm - 1.0) > QUATERNION_NORM_TOL:
             raise MessageError(
                 self.kind,
@@ -163,8 +215,7 @@ class PoseSample(Message, kind="pose"):
                 f"has norm {norm:.9g}, not 1 within {QUATERNION_NORM_TOL:g}",
                 value=self.quaternion,
             )
-        for name in ("parent", "child"):
-            frame: str = getattr(self, name)
+        for name, frame in (("parent", self.parent), ("child", self.child)):
             if not frame or frame != frame.strip() or "/" in frame:
                 raise MessageError(
                     self.kind,

@@ -24,6 +24,7 @@ from cellctl.bus.messages import Message
 
 M = TypeVar("M", bound=Message)
 logger = logging.getLogger("cellctl.bus")
+_PUT = zenoh.SampleKind.PUT
 
 _LOG_FIRST_REJECTS = 10  # each subscription logs its first rejections in full ...
 _LOG_EVERY_REJECT = 100  # ... then one in this many, with the running count
@@ -119,21 +120,20 @@ class Subscription(Generic[M]):
     def _handle(self, sample: Any) -> None:
         if not self._active:
             return
-        sample_key = str(sample.key_expr)
         try:
-            if sample.kind != zenoh.SampleKind.PUT:
+            if sample.kind != _PUT:
                 raise MessageError(
                     self.kind.kind,
                     "<sample>",
                     "is a DELETE; cellctl streams carry PUTs only",
-                    key=sample_key,
                 )
-            message = decode(self.kind, sample.payload.to_bytes(), key=sample_key)
+            message = decode(self.kind, sample.payload.to_bytes())
         except MessageError as error:
-            self._reject(error)
+            self._reject(error.at_key(str(sample.key_expr)))
             return
         self.received += 1
         if self._on_keyed is not None:
+            sample_key = str(sample.key_expr)
             self._call(lambda m: self._on_keyed(sample_key, m), message)  # type: ignore[misc]
         else:
             self._call(self._on_message, message)

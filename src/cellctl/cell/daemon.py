@@ -42,6 +42,7 @@ from cellctl.bus.session import Bus, DeviceWatcher
 from cellctl.cell.config import DEVICE_ORDER, CellFile
 from cellctl.cell.recorder import CellRecorder
 from cellctl.cell.report import TipTrace, figures, read_run, tip_trace
+from cellctl.devices.robot_core import PAUSED
 from cellctl.devices.streams import COMMAND, MODE, TASK
 from cellctl.errors import CellctlError
 from cellctl.robots import load_arm
@@ -249,7 +250,9 @@ def _supervise(
                 return "task done"
             if mode == "holding":
                 reason = watch.mode.reason if watch.mode else ""
-                return asked_stop or f"safety stop: {reason}"
+                if reason != PAUSED or asked_stop is not None:
+                    return asked_stop or f"safety stop: {reason}"
+                # paused by an operator: the run goes on until resumed, stopped or out of time
             dead = [k for k, p in processes.items() if not p.alive()]
             if "robot" in dead:
                 return f"robot process exited ({processes['robot'].process.returncode})"

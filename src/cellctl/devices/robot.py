@@ -226,10 +226,12 @@ class RobotDevice:
     def _command(self, action: str) -> None:
         if action == "start":
             self.core.start()
-        elif action in ("stop", "pause"):
-            self.core.stop(f"{action} asked")
+        elif action == "pause":
+            self.core.pause()
+        elif action == "resume":
+            self.core.resume()
         else:
-            logger.warning("command %r is not supported by this robot yet; ignored", action)
+            self.core.stop(f"{action} asked")
 
     def _publish(self, tick: Any) -> None:
         arm = tick.arm
@@ -247,7 +249,7 @@ class RobotDevice:
             TaskPoint(
                 stamp=tick.t,
                 p_P=(float(p[0]), float(p[1]), float(p[2])),
-                pen_down=bool(tick.reference.pen_down) and tick.mode == "running",
+                pen_down=tick.drawing,
             )
         )
         if self._ticks % (10 * self._publish_every) == 0 and self.core.estimator.last_stamp:

@@ -9,9 +9,9 @@ is written, not wherever the arm happened to be.
 Modes (`cellctl.bus.messages.ROBOT_MODES`):
 
     starting ──start()──▶ running ──task end──▶ stopping ─▶ done
-                             │  stale tracker, device down, e-stop, unreachable, stop()
-                             ▼
-                          stopping ──at rest──▶ holding
+                          ▲  │  stale tracker, device down, e-stop, unreachable, stop(), pause()
+                resume()  │  ▼
+        (after a pause)  holding ◀──at rest── stopping
 
 A stop is controlled: the setpoint decelerates to rest as fast as the joint limits allow
 (`SetpointStream.stop`), then the servo holds that position. The palette may keep moving; the
@@ -38,6 +38,7 @@ from cellctl.robots import Arm
 logger = logging.getLogger("cellctl.devices.robot")
 
 WARM_UP_S = 0.5  # [s] of tracker samples before the arm may start: the filter has settled
+PAUSED = "pause asked"  # the reason a paused robot holds with
 
 
 class TaskPoint(Protocol):
@@ -45,6 +46,9 @@ class TaskPoint(Protocol):
 
     @property
     def p_P(self) -> Array: ...  # (3,) [m]
+
+    @property
+    def v_P(self) -> Array: ...  # (3,) [m/s]
 
     @property
     def pen_down(self) -> bool: ...
@@ -64,6 +68,8 @@ class ApproachSpec:
     tolerance_m: float = 0.5e-3  # [m] tip within this of the task's start ...
     settle_ticks: int = 50  # ... for this many ticks in a row, then the task clock runs
     timeout_s: float = 10.0  # [s] a start not reached by then stops the robot
+    descent_s: float = 0.5  # [s] onto a pen-down point (a resume mid-stroke), from pen-up height
+    ramp_s: float = 0.3  # [s] for the task clock to come up to speed where the path moves
 
 
 class RobotTick(NamedTuple):
@@ -72,6 +78,7 @@ class RobotTick(NamedTuple):
     reference: TaskPoint  # where the task wanted the tip (P frame)
     task_time: float  # [s] τ
     mode: str
+    drawing: bool  # the pen is down on the task: running, the task clock running, a pen-down τ
 
 
 class RobotCore:
@@ -102,7 +109,18 @@ class RobotCore:
         self.t = 0.0  # [s] cell clock of the last tick
         self._first_stamp: float | None = None
         self._targets: JointTargets | None = None
-        self._task_start: float | None = None  # [s] cell time τ = 0 began; None: approaching
+        self._task_start: float | None = None  # [s] cell time the task clock ran; None: approaching
+        self._task_from = 0.0  # [s] τ the task clock runs from (0, or where a pause left it)
+        self._pause_requested = False
+        self._resume_requested = False
+        self._paused_at: float | None = None  # [s] τ where the task was paused (resumable)
+        task_file = getattr(task, "task", None)  # a cellctl.tasks.TimedPath knows its pen heights
+        self._pen_lift = (
+            float(task_file.pen_up - task_file.pen_down) if task_file is not None else 0.01
+        )
+        self._approach_pen_down = False  # approaching a pen-down point: travel lifted
+        self._descent_start: float | None = None  # [s] when the descent onto it began
+        self._ramp_s = 0.0  # [s] of the task clock's ramp-up at the current (re)start
         self._approach_since = 0.0
         self._settled = 0
         self._stop_requested: str | None = None
@@ -123,9 +141,18 @@ class RobotCore:
         self._start_requested = True
 
     def stop(self, reason: str) -> None:
-        """A controlled stop, then hold (the first reason given is kept)."""
+        """A controlled stop, then hold (the first reason given is kept). Not resumable."""
         if self._stop_requested is None:
             self._stop_requested = reason
+
+    def pause(self) -> None:
+        """A controlled stop that `resume` can take back: the task clock stops where it was."""
+        self._pause_requested = True
+
+    def resume(self) -> None:
+        """After a pause: approach the task where it paused on the moving palette, then go on.
+        Ignored (logged) after any other stop: those need a new run."""
+        self._resume_requested = True
 
     @property
     def ready(self) -> bool:
@@ -144,14 +171,32 @@ class RobotCore:
         return X_BP
 
     def task_time(self, t: float) -> float:
+        """τ at cell time t: held while approaching, running while drawing. Resumed where the
+        task was moving, the clock's rate ramps from 0 to 1 over `ramp_s` (a smoothstep), so
+        the tip speeds up onto the stroke instead of being asked to jump to its speed."""
         if self._task_start is None:
+            return self._task_from
+        elapsed, ramp = max(t - self._task_start, 0.0), self._ramp_s
+        if ramp > 0.0:
+            x = min(elapsed / ramp, 1.0)  # ∫ smoothstep = ramp·(x³ − x⁴/2), then rate 1
+            elapsed = ramp * (x**3 - 0.5 * x**4) + max(elapsed - ramp, 0.0)
+        return min(self._task_from + elapsed, self.task.duration)
+
+    def _lift(self, t: float) -> float:
+        """[m] above the task point while approaching a pen-down point (a resume mid-stroke):
+        the arm travels there at pen-up height, then descends over `descent_s`, so no stray ink
+        is laid on the palette that moved meanwhile."""
+        if self._task_start is not None or not self._approach_pen_down:
             return 0.0
-        return min(max(t - self._task_start, 0.0), self.task.duration)
+        if self._descent_start is None:
+            return self._pen_lift
+        s = min(max((t - self._descent_start) / self.approach.descent_s, 0.0), 1.0)
+        return self._pen_lift * (1.0 - s * s * (3.0 - 2.0 * s))
 
     def _pose_at(self, t: float) -> Array:
         X_BP = self.X_BP(t)
-        p_B = X_BP[:3, :3] @ self.task.at(self.task_time(t)).p_P + X_BP[:3, 3]
-        return pitch_roll_target(p_B, 0.0, 0.0)
+        p_P = self.task.at(self.task_time(t)).p_P + np.array([0.0, 0.0, self._lift(t)])
+        return pitch_roll_target(X_BP[:3, :3] @ p_P + X_BP[:3, 3], 0.0, 0.0)
 
     # -- one servo period -----------------------------------------------------------------
     def tick(self, now: float) -> RobotTick:
@@ -163,6 +208,12 @@ class RobotCore:
             self._begin_run(now)
         elif self.mode == "running" and self._stop_requested is not None:
             self._begin_stop(now, self._stop_requested)
+        elif self.mode == "running" and self._pause_requested:
+            self._paused_at = self.task_time(now)
+            self._begin_stop(now, PAUSED)
+        elif self.mode == "holding" and self._resume_requested:
+            self._resume(now)
+        self._pause_requested = self._resume_requested = False
         if self.mode == "running":
             try:
                 arm_tick = self._run_tick(now)
@@ -173,15 +224,26 @@ class RobotCore:
             arm_tick = self._stop_tick(now)
         else:  # pragma: no cover - a mode the machine above never sets
             raise CellctlError(f"robot in unknown mode {self.mode!r}")
-        reference = self.task.at(self.task_time(now))
-        return RobotTick(now, arm_tick, reference, self.task_time(now), self.mode)
+        tau = self.task_time(now)
+        reference = self.task.at(tau)
+        drawing = self.mode == "running" and self._task_start is not None and reference.pen_down
+        return RobotTick(now, arm_tick, reference, tau, self.mode, bool(drawing))
+
+    def _resume(self, now: float) -> None:
+        if self.reason != PAUSED or self._paused_at is None or self._stop_requested is not None:
+            logger.warning("resume ignored: the robot holds after %r, not a pause", self.reason)
+            return
+        self._paused_at = None
+        self._begin_run(now)  # the task clock is held where the pause stopped it
 
     def _begin_run(self, now: float) -> None:
         q = self.loop.plant.encoders()
         self._targets = JointTargets(self.arm, self._pose_at, dt=self.dt, t0=now, q_ref=q)
         self.mode, self.reason = "running", ""
         self._approach_since, self._settled = now, 0
-        logger.info("running: approaching the task's start")
+        self._approach_pen_down = bool(self.task.at(self._task_from).pen_down)
+        self._descent_start = None
+        logger.info("running: approaching the task at τ = %.2f s", self._task_from)
 
     def _run_tick(self, now: float) -> ArmTick:
         assert self._targets is not None
@@ -189,25 +251,43 @@ class RobotCore:
         arm_tick = self.loop.tick(*target)
         if self._task_start is None:
             self._check_approach(now, arm_tick)
-        elif now - self._task_start >= self.task.duration:
+        elif self.task_time(now) >= self.task.duration:
             self._begin_stop(now, "task done", done=True)
         return arm_tick
 
     def _check_approach(self, now: float, arm_tick: ArmTick) -> None:
+        if self._descent_start is not None:  # descending onto a pen-down point: timed
+            if now - self._descent_start >= self.approach.descent_s:
+                self._start_clock(now)
+            return
         tip = self.arm.fk(arm_tick.plant.q)[:3, 3]
         goal = self._pose_at(now)[:3, 3]
         close = float(np.linalg.norm(tip - goal)) < self.approach.tolerance_m
         self._settled = self._settled + 1 if close else 0
         if self._settled >= self.approach.settle_ticks:
-            self._task_start = now
-            logger.info("at the task's start after %.2f s: drawing", now - self._approach_since)
+            if self._approach_pen_down:
+                self._descent_start = now
+            else:
+                self._start_clock(now)
         elif now - self._approach_since > self.approach.timeout_s:
             self._begin_stop(now, f"the task's start not reached in {self.approach.timeout_s} s")
+
+    def _start_clock(self, now: float) -> None:
+        moving = float(np.linalg.norm(self.task.at(self._task_from).v_P)) > 1e-9
+        self._ramp_s = self.approach.ramp_s if moving else 0.0
+        self._task_start = now
+        logger.info(
+            "at the task (τ = %.2f s) after %.2f s: drawing",
+            self._task_from,
+            now - self._approach_since,
+        )
 
     def _begin_stop(self, now: float, reason: str, *, done: bool = False) -> None:
         if self.mode in ("stopping", "holding", "done"):
             return
         self.mode, self.reason = "stopping", reason
+        self._task_from, self._task_start = self.task_time(now), None  # the task clock stops
+        self._ramp_s = 0.0
         self._done_when_at_rest = done
         self.stop_started, self.at_rest = now, None
         (logger.info if done else logger.warning)("stopping: %s", reason)

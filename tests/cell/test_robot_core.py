@@ -1,0 +1,109 @@
+"""The robot device's core on a virtual clock: the approach, pause and resume on the moving
+palette, a resume refused after a safety stop, and an unreachable target stopping the arm."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cellctl.cell.config import CellFile, load_cell
+from cellctl.devices.robot_core import PAUSED, RobotCore, default_home
+from cellctl.geometry import inverse
+from cellctl.robots import Arm, load_arm
+from cellctl.sensors.tracker import SimulatedTracker, TrackerSpec
+from cellctl.tasks import load_task
+
+ROOT = Path(__file__).resolve().parents[2]
+DT = 1e-3
+
+
+@pytest.fixture(scope="module")
+def arm() -> Arm:
+    return load_arm("crs-a255")
+
+
+@pytest.fixture(scope="module")
+def cell() -> CellFile:
+    return load_cell(ROOT / "cells" / "fixtureless.toml")
+
+
+class Bench:
+    """The core fed by an ideal tracker on the cell's moving palette, tick by tick."""
+
+    def __init__(self, arm: Arm, cell: CellFile) -> None:
+        self.cell, self.arm = cell, arm
+        self.task = task = load_task(cell.task).timed()
+        self.core = RobotCore(arm, task, X_BS=cell.X_BS, X_RP=cell.X_RP, q_home=default_home(arm))
+        self.tracker = SimulatedTracker(TrackerSpec(distortion=False, jitter=False))
+        self.motion = cell.motion
+        self.X_SB, self.X_PR = inverse(cell.X_BS), inverse(cell.X_RP)
+        self.t, self.next_sample = 0.0, 0.0
+        self.errors: list[tuple[float, float, float]] = []  # (t, τ, tip error [mm]) pen down
+
+    def run(self, seconds: float, until: Callable[[RobotCore], bool] | None = None) -> None:
+        for _ in range(round(seconds / DT)):
+            self.t += DT
+            while self.next_sample <= self.t - self.tracker.spec.latency_s:
+                X = self.X_SB @ self.cell.X_BW @ self.motion.X_WP(self.next_sample) @ self.X_PR
+                sample = self.tracker.measure(self.next_sample, X)
+                self.core.tracker_sample(sample.stamp, sample.X_SR)
+                self.next_sample += self.tracker.period
+            tick = self.core.tick(self.t)
+            if tick.drawing:
+                X_BP = self.cell.X_BW @ self.motion.X_WP(self.t)
+                tip = (inverse(X_BP) @ np.r_[self.arm.fk(tick.arm.q_measured)[:3, 3], 1.0])[:3]
+                e = 1e3 * float(np.linalg.norm(tip - tick.reference.p_P))
+                self.errors.append((self.t, tick.task_time, e))
+            if until is not None and until(self.core):
+                return
+
+
+def test_pause_holds_and_resume_finishes_the_task_where_it_paused(arm: Arm, cell: CellFile) -> None:
+    bench = Bench(arm, cell)
+    bench.core.start()
+    bench.run(20.0, until=lambda c: c.task_time(c.t) > 3.0)
+    tau_paused = bench.core.task_time(bench.t)
+    bench.core.pause()
+    bench.run(1.0)
+    assert bench.core.mode == "holding" and bench.core.reason == PAUSED
+    assert bench.core.task_time(bench.t) == pytest.approx(tau_paused, abs=2 * DT)
+    held = bench.core.loop.plant.encoders()
+    bench.run(0.5)
+    np.testing.assert_allclose(bench.core.loop.plant.encoders(), held, atol=1e-4)  # holds
+    resumed_at = bench.t
+    bench.core.resume()
+    bench.run(20.0, until=lambda c: c.mode == "done")
+    assert bench.core.mode == "done"
+    after = np.array([(t, tau, e) for t, tau, e in bench.errors if t > resumed_at])
+    assert after[0, 1] == pytest.approx(tau_paused, abs=0.01)  # drawing resumed where it paused
+    last_stroke_end = [seg for seg in bench.task.segments if seg.pen_down][-1].t1
+    assert after[-1, 1] == pytest.approx(last_stroke_end, abs=0.01)  # ... and drew to the end
+    # Back on the path (an ideal tracker: the in-process chain draws to ~0.1 mm).
+    assert float(np.sqrt(np.mean(after[:, 2] ** 2))) < 0.3
+    assert float(after[:, 2].max()) < 1.0
+
+
+def test_resume_after_a_safety_stop_is_refused(arm: Arm, cell: CellFile) -> None:
+    bench = Bench(arm, cell)
+    bench.core.start()
+    bench.run(20.0, until=lambda c: c.task_time(c.t) > 1.0)
+    bench.core.stop("e-stop: test")
+    bench.run(1.0)
+    bench.core.resume()
+    bench.run(0.5)
+    assert bench.core.mode == "holding"
+    assert bench.core.reason == "e-stop: test"
+
+
+def test_a_target_out_of_reach_stops_the_arm(arm: Arm, cell: CellFile) -> None:
+    bench = Bench(arm, cell)
+    bench.core.start()
+    bench.run(20.0, until=lambda c: c.task_time(c.t) > 1.0)
+    bench.core.X_RP = bench.core.X_RP.copy()
+    bench.core.X_RP[0, 3] += 1.0  # the palette believed a metre further out: past the reach
+    bench.run(1.0)
+    assert bench.core.mode == "holding"
+    assert bench.core.reason.startswith("cannot follow the task")
