@@ -6,6 +6,12 @@ palette's pose — that is what the tracker is for).
 With `plant = true` the palette is carried by servoed axes with friction
 (`cellctl.dynamics.plotter`), so its true pose trails the program a little, the way a belt-driven
 carrier does; otherwise it is the program itself.
+
+With `driver = "roland_hpgl"` a real Roland-style plotter carries the palette: the program is
+sent to it over its serial port (`port`) as absolute pen-up moves (`PA`) every 1/`command_hz`
+seconds, W's origin at `origin_mm` on the plotter's bed. Nothing knows the palette's true pose
+then but the tracker, so the `palette` stream is not published. A plain plotter has no rotation
+stage: a program that turns is refused. On shutdown the driver stops the plotter (ESC.K, pen up).
 """
 
 from __future__ import annotations
@@ -19,6 +25,7 @@ from cellctl.bus.keys import key
 from cellctl.bus.messages import PoseSample
 from cellctl.bus.session import Bus, Publisher
 from cellctl.devices.config import known_fields, refuse_unknown
+from cellctl.devices.drivers import load_driver
 from cellctl.devices.streams import PALETTE, pose_message
 from cellctl.errors import ConfigError
 from cellctl.geometry import Array
@@ -53,13 +60,26 @@ class PlotterDeviceConfig:
     publish_hz: float = 500.0  # [Hz] of the palette stream
     plant: bool = True  # servoed axes with friction carry the palette (False: ideal)
     motion: Mapping[str, Any] = field(default_factory=dict)
+    driver: str = ""  # "" simulated; "roland_hpgl": a real plotter on `port`
+    port: str = ""  # the driver's serial port
+    origin_mm: tuple[float, float] = (140.0, 100.0)  # [mm] W's origin on the plotter's bed
+    command_hz: float = 20.0  # [Hz] moves sent to a real plotter
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any], where: str) -> PlotterDeviceConfig:
         known_fields(cls, data, where)
-        config = cls(**data)
-        motion_from_mapping(config.motion, f"{where}.motion")  # validated here, once
-        for name in ("rate_hz", "publish_hz"):
+        values = dict(data)
+        if "origin_mm" in values:
+            values["origin_mm"] = tuple(float(c) for c in values["origin_mm"])
+        config = cls(**values)
+        motion = motion_from_mapping(config.motion, f"{where}.motion")  # validated here, once
+        if config.driver not in ("", "roland_hpgl"):
+            raise ConfigError(f"{where}.driver: {config.driver!r}; known: roland_hpgl")
+        if config.driver and not config.port:
+            raise ConfigError(f"{where}.port: the {config.driver} driver needs a serial port")
+        if config.driver and motion.turn_rate > 0.0:
+            raise ConfigError(f"{where}.motion.turn_rate: a plain plotter has no rotation stage")
+        for name in ("rate_hz", "publish_hz", "command_hz"):
             if not getattr(config, name) > 0:
                 raise ConfigError(f"{where}.{name}: must be positive")
         return config
@@ -74,7 +94,11 @@ class PlotterDevice:
         self.period = 1.0 / config.rate_hz
         self.motion = motion_from_mapping(config.motion, "plotter.motion")
         self._carrier: Any = None
-        if config.plant:
+        self._plotter: Any = None  # the real plotter's driver
+        if config.driver:
+            self._plotter = load_driver(config.driver).HpglPlotter(config.port)
+            self._plotter.initialize()
+        elif config.plant:
             from cellctl.dynamics.plotter import PlotterConfig, PlotterPlant
 
             stage = self.motion.turn_rate > 0.0
@@ -97,6 +121,9 @@ class PlotterDevice:
         return self.motion.X_WP(self._steps * self.period)
 
     def update(self, now: float) -> None:
+        if self._plotter is not None:
+            self._command(now)
+            return
         assert self._publisher is not None
         while self._t0 + (self._steps + 1) * self.period <= now:  # keep pace with the clock
             self._steps += 1
@@ -108,5 +135,22 @@ class PlotterDevice:
     def finished(self) -> bool:
         return False
 
+    def _command(self, now: float) -> None:
+        """Send the program's next point to the real plotter, when its period has come."""
+        step = self.config.rate_hz / self.config.command_hz
+        k = int((now - self._t0) / self.period / step)
+        if k <= self._steps:
+            return
+        self._steps = k
+        p = self.motion.X_WP(k * step * self.period)[:3, 3]
+        x0, y0 = self.config.origin_mm
+        self._plotter.move_to(1e-3 * x0 + float(p[0]), 1e-3 * y0 + float(p[1]))
+
     def shutdown(self, now: float) -> bool:
+        if self._plotter is not None:
+            try:
+                self._plotter.stop()  # ESC.K, pen up, at rest
+            finally:
+                self._plotter.close()
+                self._plotter = None
         return True
