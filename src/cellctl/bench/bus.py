@@ -126,7 +126,11 @@ def payload_sizes(arm: Arm) -> tuple[int, int]:
 
 class _Point(NamedTuple):
     p_P: Array  # (3,) [m]
+    v_P: Array  # (3,) [m/s]
     pen_down: bool
+
+
+_STILL = np.zeros(3)
 
 
 class _HoldPoint:
@@ -135,7 +139,7 @@ class _HoldPoint:
     duration = math.inf
 
     def at(self, t: float) -> _Point:
-        return _Point(P_P, True)
+        return _Point(P_P, _STILL, True)
 
 
 def _servo_jitter(arm: Arm, seconds: float) -> list[float]:
