@@ -6,7 +6,18 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from cellctl.cli import bench, calibrate, demo, experiment, kin, model, replay, robot, run
+from cellctl.cli import (
+    bench,
+    calibrate,
+    demo,
+    experiment,
+    kin,
+    model,
+    replay,
+    robot,
+    run,
+    view,
+)
 from cellctl.errors import CellctlError
 
 COMMANDS = (
@@ -19,6 +30,7 @@ COMMANDS = (
     calibrate,
     run,
     replay,
+    view,
 )  # each: register(subparsers)
 
 

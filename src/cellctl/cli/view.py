@@ -1,0 +1,89 @@
+"""`cellctl view [CELL.toml]`: the cell in the browser, live over Zenoh or from a recording.
+
+    cellctl view cells/fixtureless.toml                 # attach to the running cell
+    cellctl view --replay runs/fixtureless-calibrated.mcap --port 8081
+
+Live, the viewer joins the cell's mesh as one more peer connecting to every endpoint (the
+daemon's `port` and each device's `port + i`; Zenoh peers do not route for each other) and
+serves http://localhost:8080. It can start before the cell, and outlives its phases.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+from pathlib import Path
+from typing import Any
+
+from cellctl.bus.config import BusConfig
+from cellctl.bus.shutdown import stop_on_signals
+from cellctl.cell.config import DEVICE_ORDER, CellFile, load_cell
+
+DEFAULT_CELL = Path("cells/fixtureless.toml")
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser(
+        "view",
+        help="the cell in the browser: live over the bus, or a recording (--replay)",
+        description=(__doc__ or "").split("\n\n")[0],
+    )
+    p.add_argument(
+        "cell", type=Path, nargs="?", default=DEFAULT_CELL, help=f"default {DEFAULT_CELL}"
+    )
+    p.add_argument("--port", type=int, default=None, help="the page's HTTP port (8080)")
+    p.add_argument(
+        "--host", default=None, help="address to serve on (127.0.0.1; 0.0.0.0: every interface)"
+    )
+    p.add_argument("--replay", type=Path, default=None, metavar="FILE.mcap", help="a recording")
+    p.add_argument("--bus-port", type=int, default=None, help="the cell's bus base port")
+    p.add_argument("--task", type=Path, default=None, help="the task file drawn (default: cell's)")
+    p.add_argument("--paused", action="store_true", help="replay: start paused at the beginning")
+    p.set_defaults(run=_run)
+
+
+def mesh_endpoints(cell: CellFile) -> BusConfig:
+    """A peer connecting to every process of the cell's mesh (or a client of its router)."""
+    plan = cell.bus
+    if plan.mode == "client":
+        return BusConfig(mode="client", connect=plan.connect)
+    ports = range(plan.port, plan.port + len(DEVICE_ORDER) + 1)
+    return BusConfig(connect=tuple(f"tcp/{plan.host}:{p}" for p in ports))
+
+
+def _run(args: argparse.Namespace) -> int:
+    from cellctl.view import Viewer, start_replay, start_viewer  # viser: only when viewing
+
+    logging.basicConfig(level=logging.INFO, format="cellctl: %(message)s")
+    cell = load_cell(args.cell)
+    if args.bus_port is not None:
+        cell = cell.with_port(args.bus_port)
+    task = args.task if args.task is not None else cell.task
+    robot = str(cell.tables["robot"].get("robot", "crs-a255"))
+    served = {k: v for k, v in (("port", args.port), ("host", args.host)) if v is not None}
+    viewer: Viewer
+    if args.replay is not None:
+        viewer = start_replay(
+            args.replay,
+            **served,
+            robot=robot,
+            X_BW=cell.X_BW,
+            X_BS=cell.X_BS,
+            task=task,
+            playing=not args.paused,
+        )
+    else:
+        viewer = start_viewer(
+            mesh_endpoints(cell),
+            cell.name,
+            **served,
+            robot=robot,
+            X_BW=cell.X_BW,
+            X_BS=cell.X_BS,
+            task=task,
+        )
+    with viewer, stop_on_signals() as stop:
+        print(f"cellctl view: {viewer.url} (Ctrl-C to stop)", flush=True)
+        while not stop.wait(0.5):  # a timed wait: the signal handler runs between waits
+            pass
+    return 0

@@ -1,0 +1,153 @@
+"""The viewer in a real headless browser: the page shows the arm (pixels, not the DOM), its
+e-stop stops the robot as the bus sees it, and the replay scrubber moves the arm.
+
+The live tests run against `fake_cell.FakeCell` (the robot's, plotter's and tracker's streams
+at their rates, an e-stop handled as the robot does) on a loopback bus; the viewer joins it
+as the CLI does, one more peer connecting to it."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+from selenium.webdriver.common.action_chains import ActionChains
+from selenium.webdriver.common.by import By
+from selenium.webdriver.remote.webdriver import WebDriver
+from tests.cell.ports import free_port_block
+from tests.view import browser, fake_cell
+from tests.view.browser import arm_mask, arm_pixels, canvas_rgb, page_text, wait_for
+
+from cellctl.bus.config import BusConfig
+from cellctl.bus.messages import EStop, JointState, RobotMode
+from cellctl.view import Viewer, start_replay, start_viewer
+
+READY_BOUND_S = 30.0  # [s] the test's bound on page ready on a busy machine; target 3 s (docs)
+WAIT_S = 15.0  # [s] for anything else the page or the bus should show
+
+
+@pytest.fixture(scope="module")
+def driver() -> Iterator[WebDriver]:
+    with browser.chromium() as d:
+        yield d
+
+
+@pytest.fixture
+def cell() -> Iterator[fake_cell.FakeCell]:
+    fake = fake_cell.FakeCell(free_port_block(1))
+    yield fake
+    fake.close()
+
+
+@pytest.fixture
+def live(cell: fake_cell.FakeCell) -> Iterator[Viewer]:
+    viewer = start_viewer(
+        BusConfig.connector(cell.port),
+        fake_cell.CELL,
+        port=free_port_block(1),
+        X_BW=fake_cell.X_BW,
+        X_BS=fake_cell.X_BS,
+    )
+    yield viewer
+    viewer.close()
+
+
+def test_the_page_shows_the_arm_moving_with_its_ink_and_status(
+    driver: WebDriver, cell: fake_cell.FakeCell
+) -> None:
+    started = time.monotonic()
+    viewer = start_viewer(
+        BusConfig.connector(cell.port),
+        fake_cell.CELL,
+        port=free_port_block(1),
+        X_BW=fake_cell.X_BW,
+        X_BS=fake_cell.X_BS,
+    )
+    try:
+        driver.get(viewer.url)
+        wait_for(lambda: arm_pixels(driver) > browser.ARM_PIXELS, READY_BOUND_S, "the arm")
+        ready = time.monotonic() - started
+        print(f"page ready {ready:.2f} s after start_viewer")  # docs/viewer.md
+        first = arm_mask(canvas_rgb(driver))
+        wait_for(
+            lambda: (arm_mask(canvas_rgb(driver)) ^ first).sum() > 300, WAIT_S, "the arm to move"
+        )
+        text = wait_for(lambda: "robot" in (t := page_text(driver)) and t, WAIT_S, "the status")
+        assert "running" in text
+        for device in ("plotter", "robot", "tracker"):
+            assert device in text
+        stats = viewer.stats(window_s=2.0)
+        assert stats.clients == 1
+        assert stats.rate_hz >= 30.0, stats
+        # the ink: every pen-down sample's tip in P, 0.1 mm from the fake task point
+        assert len(viewer.source.ink) > 50
+        picture = viewer.source.picture(time.monotonic())
+        assert picture.error_truth
+        np.testing.assert_allclose(picture.error_mm, 1e3 * fake_cell.ERROR_M, atol=2e-3)
+    finally:
+        viewer.close()
+
+
+def test_the_pages_estop_stops_the_robot_as_seen_on_the_bus(
+    driver: WebDriver, cell: fake_cell.FakeCell, live: Viewer
+) -> None:
+    # The bus as the robot sees it: the fake cell's own session (Zenoh peers do not route for
+    # each other, so a third peer would not hear the viewer).
+    estops: list[EStop] = []
+    modes: list[RobotMode] = []
+    joints: list[JointState] = []
+    bus = cell.bus
+    bus.subscribe(f"cellctl/{fake_cell.CELL}/*/estop", EStop, estops.append)
+    bus.subscribe(f"cellctl/{fake_cell.CELL}/robot/mode", RobotMode, modes.append)
+    bus.subscribe(f"cellctl/{fake_cell.CELL}/robot/joints", JointState, joints.append)
+    driver.get(live.url)
+    wait_for(lambda: arm_pixels(driver) > browser.ARM_PIXELS, READY_BOUND_S, "the arm")
+    wait_for(lambda: modes and modes[-1].mode == "running", WAIT_S, "the robot running")
+    pressed = time.monotonic()
+    browser.button(driver, "E-STOP").click()
+    wait_for(lambda: estops, WAIT_S, "an EStop on the bus")
+    print(f"EStop on the bus {1e3 * (time.monotonic() - pressed):.0f} ms after the click")
+    assert estops[0].reason.startswith("e-stop pressed in the viewer")
+    assert cell.estops and cell.estops[0].reason == estops[0].reason
+    wait_for(lambda: modes[-1].mode == "holding", WAIT_S, "the robot holding")
+    n = len(joints)
+    wait_for(lambda: len(joints) > n + 20, WAIT_S, "more joint samples")
+    assert len({j.q for j in joints[n:]}) == 1  # at rest
+    wait_for(lambda: "holding" in page_text(driver), WAIT_S, "the page showing 'holding'")
+    picture = live.source.picture(time.monotonic())
+    assert picture.mode == "holding"
+
+
+def test_moving_the_replay_scrubber_moves_the_arm(driver: WebDriver, tmp_path: Path) -> None:
+    recording = fake_cell.write_recording(tmp_path / "fake.mcap", seconds=4.0)
+    viewer = start_replay(
+        recording,
+        port=free_port_block(1),
+        X_BW=fake_cell.X_BW,
+        X_BS=fake_cell.X_BS,
+        playing=False,
+    )
+    try:
+        driver.get(viewer.url)
+        browser.tab(driver, "Replay").click()
+        wait_for(lambda: arm_pixels(driver) > browser.ARM_PIXELS, READY_BOUND_S, "the arm")
+        time.sleep(0.5)  # the scene's fade-in settles
+        before = arm_mask(canvas_rgb(driver))
+        assert viewer.source.shown_t == 0.0
+        track = driver.find_element(By.CSS_SELECTOR, ".mantine-Slider-root")
+        width = track.size["width"]
+        ActionChains(driver).move_to_element_with_offset(track, int(0.25 * width), 0).click(
+        ).perform()  # fmt: skip
+        wait_for(lambda: viewer.source.shown_t > 2.0, WAIT_S, "the playhead to follow the scrubber")
+        # 3 s into the fake run the waist is at −0.5 rad (its sweep's trough), from 0 at 0 s
+        changed = wait_for(
+            lambda: int((arm_mask(canvas_rgb(driver)) ^ before).sum()) > 500,
+            WAIT_S,
+            "the arm to move",
+        )
+        assert changed
+        assert 2.5 < viewer.source.shown_t < 3.5
+    finally:
+        viewer.close()
