@@ -75,24 +75,31 @@ def pitch_roll_target(position: ArrayLike, pitch: float, roll: float) -> Array:
 
 def so3_exp(w: ArrayLike) -> Array:
     """Rotation matrix of a rotation vector w (3,) [rad] (Rodrigues)."""
-    w = np.asarray(w, dtype=float)
-    theta = float(np.linalg.norm(w))
-    K: Array = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    # On floats: numpy's cost per call on a 3-vector was most of the time (≈ 10 → 2 µs).
+    x, y, z = np.asarray(w, dtype=float).tolist()
+    theta = math.sqrt(x * x + y * y + z * z)
     if theta < 1e-9:
-        small: Array = np.eye(3) + K + 0.5 * K @ K
-        return small
-    R: Array = np.eye(3) + math.sin(theta) / theta * K + (1.0 - math.cos(theta)) / theta**2 * K @ K
-    return R
+        a, b = 1.0, 0.5  # I + K + K²/2
+    else:
+        a, b = math.sin(theta) / theta, (1.0 - math.cos(theta)) / theta**2
+    # I + a·K + b·K², K = [w]×: K² = w·wᵀ − |w|²·I.
+    return np.array(
+        [
+            [1.0 - b * (z * z + y * y), b * (x * y) - a * z, b * (x * z) + a * y],
+            [b * (x * y) + a * z, 1.0 - b * (z * z + x * x), b * (y * z) - a * x],
+            [b * (x * z) - a * y, b * (y * z) + a * x, 1.0 - b * (y * y + x * x)],
+        ]
+    )
 
 
 def so3_log(R: ArrayLike) -> Array:
     """Rotation vector (3,) [rad] of a rotation matrix; robust near 0 (not at exactly π)."""
-    R = np.asarray(R, dtype=float)
-    angle = float(rotation_angle(R))
-    vee = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    if angle < 1e-9:
-        return vee
-    return vee * (angle / math.sin(angle))
+    # On floats, as rotation_angle and the vee of the skew part (≈ 20 → 3 µs).
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = np.asarray(R, dtype=float).tolist()
+    vx, vy, vz = r21 - r12, r02 - r20, r10 - r01
+    angle = math.atan2(math.sqrt(vx * vx + vy * vy + vz * vz) / 2.0, (r00 + r11 + r22 - 1.0) / 2.0)
+    scale = 0.5 if angle < 1e-9 else 0.5 * (angle / math.sin(angle))
+    return np.array([vx * scale, vy * scale, vz * scale])
 
 
 def quaternion_from_rotation(R: ArrayLike) -> tuple[float, float, float, float]:
