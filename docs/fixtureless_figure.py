@@ -4,9 +4,12 @@ figures of docs/fixtureless.md over several seeds.
 
     python docs/fixtureless_figure.py [OUTDIR]
     python docs/fixtureless_figure.py --table [--seeds 0 1 2 3 4 5] [--motions arc line walk]
+        [--methods registration tracker]
 
-A seed is the tracker's (its distortion field and jitter) and the calibration's stops; the
-palette motion is the same for every seed.
+A seed is the tracker's (its distortion field and jitter) and the calibration's stops and
+touches; the palette motion is the same for every seed. `--methods`: the calibrations measured
+(registration: the source's marks touched first, the default; tracker: the tracker alone); the
+cell's tip error is run with the first.
 """
 
 from __future__ import annotations
@@ -22,14 +25,18 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from cellctl.fixtureless import (
-    FixturelessSetup,
-    calibrate,
-    calibrate_with_report,
-    run_fixtureless,
+from cellctl.calibration import (
+    METHODS,
+    X_TR_DEFAULT,
+    CalibrationReport,
+    TrackerCalibration,
+    calibrate_simulated_cell,
+    default_collection,
 )
+from cellctl.fixtureless import FixturelessSetup, calibrate, run_fixtureless
+from cellctl.geometry import rot_z, transform
 from cellctl.planning.palette_motion import PaletteMotion
-from cellctl.robots import load_arm
+from cellctl.robots import Arm, load_arm
 from cellctl.sensors.tracker import TrackerSpec
 
 
@@ -83,21 +90,70 @@ def main(outdir: Path, laps: float = 2.0) -> Path:
     return out
 
 
-def table(seeds: list[int], motions: list[str], laps: float = 2.0) -> str:
-    """The calibration per seed and the calibrated cell's tip error per seed and motion, as
-    Markdown tables."""
+def _calibrate(
+    arm: Arm, setup: FixturelessSetup, seed: int, method: str
+) -> tuple[TrackerCalibration, CalibrationReport]:
+    """What `cellctl.fixtureless.calibrate_with_report` does, with the method chosen."""
+    return calibrate_simulated_cell(
+        arm,
+        setup.tracker,
+        setup.X_BS,
+        setup.X_BW,
+        X_TR_true=X_TR_DEFAULT,
+        collection=default_collection(setup.X_BW, seed=seed),
+        method=method,  # type: ignore[arg-type]
+    )
+
+
+def _pose_difference_um(a: TrackerCalibration, b: TrackerCalibration, seed: int) -> float:
+    """[µm] the largest difference of X_BS·D⁻¹(X_SR) between two calibrations: what the cell
+    sees, for level readings anywhere in the correction's box at any heading."""
+    assert a.correction is not None
+    rng = np.random.default_rng(seed)
+    c, h = a.correction.center, a.correction.half_size
+    worst = 0.0
+    points, yaws = c + h * rng.uniform(-1, 1, (200, 3)), rng.uniform(-np.pi, np.pi, 200)
+    for p, yaw in zip(points, yaws, strict=True):
+        X = transform(rot_z(float(yaw)), p)
+        d = (a.X_BS @ a.correct(X))[:3, 3] - (b.X_BS @ b.correct(X))[:3, 3]
+        worst = max(worst, float(np.linalg.norm(d)))
+    return 1e6 * worst
+
+
+def table(seeds: list[int], motions: list[str], methods: list[str], laps: float = 2.0) -> str:
+    """The calibration per seed and method, and the calibrated cell's tip error per seed and
+    motion (with the first method's calibration), as Markdown tables."""
     arm = load_arm("crs-a255")
-    cal_rows, tip_rows = [], []
+    reg_rows, trk_rows, tip_rows = [], [], []
     for seed in seeds:
         base = FixturelessSetup(tracker=TrackerSpec(seed=seed), laps=laps)
-        cal, rep = calibrate_with_report(arm, base, seed=seed)
-        cal_rows.append(
-            f"| {seed} | {rep.X_BS_position_error_mm:.2f} | {rep.distortion_mean_mm:.2f} | "
-            f"{rep.X_BS_gauge_error_mm:.3f} | {rep.X_BS_angle_error_deg:.3f} | "
-            f"{rep.residual_rms_mm:.3f} | {rep.residual_rms_deg:.3f} | "
-            f"{rep.volume_position_error_rms_mm:.3f} | {rep.volume_angle_error_rms_deg:.3f} | "
-            f"{rep.motion_seconds:.1f} |"
-        )
+        cals = {m: _calibrate(arm, base, seed, m) for m in methods}
+        if "registration" in cals:
+            _, rep = cals["registration"]
+            reg_rows.append(
+                f"| {seed} | {rep.X_BS_position_error_mm:.3f} | {rep.X_BS_angle_error_deg:.4f} | "
+                f"{rep.registration_X_BS_position_error_mm:.3f} | "
+                f"{rep.registration_X_BS_angle_error_deg:.3f} | "
+                f"{rep.registration_residual_mm:.3f} | "
+                f"{rep.residual_rms_mm:.3f} | {rep.residual_rms_deg:.3f} | "
+                f"{rep.volume_position_error_rms_mm:.3f} | {rep.volume_angle_error_rms_deg:.3f} | "
+                f"{rep.registration_motion_seconds:.1f} + {rep.collection_motion_seconds:.1f} "
+                f"= {rep.motion_seconds:.1f} |"
+            )
+        if "tracker" in cals:
+            cal, rep = cals["tracker"]
+            same = (
+                f"{_pose_difference_um(cals['registration'][0], cal, seed):.3f}"
+                if "registration" in cals
+                else "–"
+            )
+            trk_rows.append(
+                f"| {seed} | {rep.X_BS_position_error_mm:.2f} | {rep.distortion_mean_mm:.2f} | "
+                f"{rep.X_BS_gauge_error_mm:.3f} | {rep.X_BS_angle_error_deg:.3f} | "
+                f"{rep.residual_rms_mm:.3f} | {rep.volume_position_error_rms_mm:.3f} | "
+                f"{rep.volume_angle_error_rms_deg:.3f} | {rep.motion_seconds:.1f} | {same} |"
+            )
+        cal = cals[methods[0]][0]
         cells = []
         for kind in motions:
             setup = dataclasses.replace(
@@ -107,12 +163,28 @@ def table(seeds: list[int], motions: list[str], laps: float = 2.0) -> str:
             cells.append(f"{r['tip_error_rms_mm']:.2f} / {r['tip_error_max_mm']:.2f}")
             print(f"seed {seed} {kind}: {cells[-1]}", file=sys.stderr, flush=True)
         tip_rows.append(f"| {seed} | " + " | ".join(cells) + " |")
+    out: list[str] = []
+    if reg_rows:
+        out += [
+            "| seed | X_BS [mm] | X_BS [°] | marks alone [mm] | marks alone [°] | marks RMS [mm] "
+            "| held-out [mm] | held-out [°] | volume [mm] | volume [°] "
+            "| motion: touches + stops [s] |",
+            "|---" * 11 + "|",
+            *reg_rows,
+            "",
+        ]
+    if trk_rows:
+        out += [
+            "| seed | X_BS [mm] | field mean [mm] | X_BS vs gauge [mm] | X_BS [°] "
+            "| held-out [mm] | volume [mm] | volume [°] | motion [s] | vs registration [µm] |",
+            "|---" * 10 + "|",
+            *trk_rows,
+            "",
+        ]
     return "\n".join(
         [
-            "| seed | X_BS [mm] | field mean [mm] | X_BS vs gauge [mm] | X_BS [°] "
-            "| held-out [mm] | held-out [°] | volume [mm] | volume [°] | motion [s] |",
-            "|---" * 10 + "|",
-            *cal_rows,
+            *out,
+            f"({methods[0]})",
             "",
             "| seed | " + " | ".join(f"{m}: RMS / max [mm]" for m in motions) + " |",
             "|---" * (len(motions) + 1) + "|",
@@ -127,5 +199,6 @@ if __name__ == "__main__":
     parser.add_argument("--table", action="store_true", help="measure over seeds instead")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4, 5])
     parser.add_argument("--motions", nargs="+", default=["arc", "line", "walk"])
+    parser.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS))
     args = parser.parse_args()
-    print(table(args.seeds, args.motions) if args.table else main(args.outdir))
+    print(table(args.seeds, args.motions, args.methods) if args.table else main(args.outdir))

@@ -1,5 +1,6 @@
-"""The tracker calibration against known ground truth: the source pose and the receiver's
-mounting, the field correction and its gauge, the motion's timing, and the file."""
+"""The tracker calibration against known ground truth: the touch-off registration of the source,
+the source pose and the receiver's mounting, the field correction and its gauge, the motion's
+timing, and the file."""
 
 from __future__ import annotations
 
@@ -17,16 +18,21 @@ from cellctl.calibration import (
     CollectionSpec,
     DistortionCorrection,
     FitSettings,
+    Registration,
+    RegistrationSpec,
     TrackerCalibration,
     calibrate_simulated_cell,
     calibrate_tracker,
     default_collection,
     load_calibration,
     plan_collection,
+    plan_touches,
+    registration_error_rms,
     save_calibration,
+    touch_marks,
 )
 from cellctl.calibration.collect import _move_time_estimate, _tour
-from cellctl.errors import ConfigError
+from cellctl.errors import ConfigError, UnreachableError
 from cellctl.fixtureless import X_BS_DEFAULT, X_BW_DEFAULT
 from cellctl.geometry import Array, inverse, rot_x, rot_z, rotation_angle, so3_exp, transform
 from cellctl.robots import load_arm
@@ -59,14 +65,18 @@ class _KnownField(SimulatedTracker):
         return dp, self.w0 + 0.02 * x
 
 
-def test_an_ideal_tracker_gives_the_source_and_the_mount_exactly() -> None:
+@pytest.mark.parametrize("method", ["registration", "tracker"])
+def test_an_ideal_tracker_gives_the_source_and_the_mount_exactly(method: str) -> None:
     cal, report = calibrate_simulated_cell(
         ARM,
         TrackerSpec(distortion=False, jitter=False),
         X_BS_TRUE,
         X_BW_DEFAULT,
         X_TR_true=X_TR_TRUE,
+        method=method,  # type: ignore[arg-type]
+        registration=RegistrationSpec(touch_error_m=0.0),  # the touches read the encoders only
     )
+    assert cal.method == report.method == method
     # Only the encoders' rounding is left: 0.005° on joints 1–3 (17 µm at the tool, measured
     # 0.021 mm and 0.003° on X_BS), 0.045° on the roll joint.
     assert report.X_BS_position_error_mm < 0.05
@@ -110,11 +120,137 @@ def test_a_known_field_is_recovered_and_its_mean_goes_where_the_gauge_says() -> 
     np.testing.assert_allclose(constant[3:], mean_dw, atol=5e-5)
 
 
-def test_the_simulated_cell_meets_the_issue_targets() -> None:
-    """Fastrak-like distortion and jitter, the default 90 stops: X_BS's angle, the leftover
-    residual and the motion time within the targets; X_BS's position as good as the gauge
-    allows (its error is the true field's mean over the volume, to a few hundredths of a mm)."""
-    _, report = calibrate_simulated_cell(ARM, TrackerSpec(seed=2), X_BS_DEFAULT, X_BW_DEFAULT)
+def test_with_its_marks_the_source_is_absolute_and_the_correction_carries_the_mean() -> None:
+    """The same known field, the marks touched exactly: X_BS is the true one (no gauge), and
+    the correction's position part is the whole field, its mean included. The rotation's mean
+    still goes into the mount (no mark tells it)."""
+    tracker = _KnownField(TrackerSpec(distortion=False, jitter=False))
+    q = plan_collection(ARM, SPEC).q
+    X_BT = ARM.fk(q)
+    X_SR_true = inverse(X_BS_TRUE) @ X_BT @ X_TR_TRUE
+    X_SR = np.array([tracker.measure(0.0, X).X_SR for X in X_SR_true])
+    spec = RegistrationSpec()
+    marks_B = spec.marks @ X_BS_TRUE[:3, :3].T + X_BS_TRUE[:3, 3]
+    cal = calibrate_tracker(X_BT, X_SR, registration=Registration(spec, marks_B))
+    assert cal.correction is not None and cal.method == "registration"
+    assert np.linalg.norm(cal.X_BS[:3, 3] - X_BS_TRUE[:3, 3]) < 2e-6  # the tracker alone: 0.5 mm
+    assert _angle_deg(cal.X_BS[:3, :3], X_BS_TRUE[:3, :3]) < 1e-4
+    mean_dw = np.mean([tracker.static_error(X[:3, 3])[1] for X in X_SR_true], axis=0)
+    assert _angle_deg(cal.X_TR[:3, :3], X_TR_TRUE[:3, :3] @ so3_exp(mean_dw)) < 0.005
+    rng = np.random.default_rng(7)
+    box = cal.correction.center + cal.correction.half_size * rng.uniform(-0.9, 0.9, (200, 3))
+    true = np.array([tracker.static_error(p)[0] for p in box])
+    fitted, _ = cal.correction.error_at(box + true)  # where the tracker reads those points
+    assert np.linalg.norm(true.mean(0)) > 0.4e-3
+    np.testing.assert_allclose(fitted, true, atol=1e-6)  # [m], the mean and all
+
+
+def test_the_touches_seat_the_tip_on_each_mark_and_are_timed_at_the_arms_limits() -> None:
+    spec = RegistrationSpec()
+    q_next = plan_collection(ARM, dataclasses.replace(SPEC, stops=30)).q[0]
+    plan = plan_touches(ARM, spec, X_BS_TRUE, q_next=q_next)
+    assert sorted(plan.order) == [0, 1, 2]
+    marks_B = spec.marks @ X_BS_TRUE[:3, :3].T + X_BS_TRUE[:3, 3]
+    X_touch, X_above = ARM.fk(plan.q_touch), ARM.fk(plan.q_approach)
+    np.testing.assert_allclose(X_touch[:, :3, 3], marks_B[list(plan.order)], atol=1e-9)
+    np.testing.assert_allclose(X_touch[:, :3, 2], [[0.0, 0.0, -1.0]] * 3, atol=1e-9)  # down
+    np.testing.assert_allclose(
+        X_above[:, :3, 3] - X_touch[:, :3, 3], [[0.0, 0.0, spec.approach_m]] * 3, atol=1e-9
+    )
+    joints = ARM.description.joints
+    v = np.array([j.max_velocity for j in joints])
+    a = np.array([j.max_acceleration for j in joints])
+    legs = [*itertools.pairwise(plan.q_approach), (plan.q_approach[-1], q_next)]
+    times = [*plan.move_s, plan.onward_s]
+    for (q0, q1), t in zip(legs, times, strict=True):
+        dq = np.abs(q1 - q0)
+        assert t >= max((2.0 * np.sqrt(dq / a)).max(), (dq / v).max()) - 1e-9
+    assert plan.touch_s == pytest.approx(spec.settle_s + spec.approach_m / 0.01 + spec.dwell_s)
+    expected = sum(times) + plan.retract_s.sum() + 3 * plan.touch_s
+    assert plan.motion_seconds == pytest.approx(expected)
+    assert 2.0 < plan.motion_seconds < 6.0  # measured 4.0 s on the default cell
+
+
+def test_registration_recovers_the_source_within_its_touch_noise_bound() -> None:
+    """Kabsch on the touched marks alone, a turned source, eight seeds: each error within 3×
+    the first-order RMS of `registration_error_rms` (0.066 mm, 0.092° for 0.05 mm per axis),
+    and their RMS near it (the noise is what the bound assumes); without the touch error, the
+    encoders' rounding only."""
+    spec = RegistrationSpec()
+    plan = plan_touches(ARM, spec, X_BS_TRUE)
+    rms_m, rms_rad = registration_error_rms(spec)
+    assert rms_m == pytest.approx(0.066e-3, abs=0.002e-3)
+    assert np.degrees(rms_rad) == pytest.approx(0.092, abs=0.002)
+    dt, dr = [], []
+    for seed in range(8):
+        X = touch_marks(ARM, spec, plan, seed=seed).X_BS
+        dt.append(float(np.linalg.norm(X[:3, 3] - X_BS_TRUE[:3, 3])))
+        dr.append(np.radians(_angle_deg(X[:3, :3], X_BS_TRUE[:3, :3])))
+    assert max(dt) < 3.0 * rms_m and max(dr) < 3.0 * rms_rad
+    assert 0.5 < np.sqrt(np.mean(np.square(dt))) / rms_m < 1.6
+    assert 0.5 < np.sqrt(np.mean(np.square(dr))) / rms_rad < 1.6
+    exact = touch_marks(ARM, dataclasses.replace(spec, touch_error_m=0.0), plan)
+    assert np.linalg.norm(exact.X_BS[:3, 3] - X_BS_TRUE[:3, 3]) < 0.03e-3
+    assert _angle_deg(exact.X_BS[:3, :3], X_BS_TRUE[:3, :3]) < 0.03
+    assert exact.residual_mm < 0.03
+
+
+@pytest.mark.parametrize("seed", [0, 1, 7])
+def test_the_default_cell_meets_the_issue_targets(seed: int) -> None:
+    """The issue: X_BS to ≤ 1 mm and ≤ 0.2°, ≤ 0.25 mm RMS of distortion left, ≤ 60 s of
+    motion; on the seeds whose field mean put the tracker alone over 1 mm (1.04, 1.14, 1.07).
+    With the marks X_BS is within the touches' noise (measured 0.03–0.07 mm)."""
+    _, report = calibrate_simulated_cell(
+        ARM,
+        TrackerSpec(seed=seed),
+        X_BS_DEFAULT,
+        X_BW_DEFAULT,
+        collection=default_collection(X_BW_DEFAULT, seed=seed),
+    )
+    assert report.method == "registration"
+    assert report.distortion_mean_mm > 1.0  # what the tracker alone would be off by
+    assert report.X_BS_position_error_mm < 1.0 and report.X_BS_position_error_mm < 0.2
+    assert report.X_BS_angle_error_deg < 0.2 and report.X_BS_angle_error_deg < 0.02
+    assert report.residual_rms_mm < 0.25
+    assert report.volume_position_error_rms_mm < 0.25
+    assert report.motion_seconds < 60.0
+    assert report.registration_motion_seconds is not None
+    assert report.motion_seconds == pytest.approx(
+        report.collection_motion_seconds + report.registration_motion_seconds
+    )
+    assert report.registration_residual_mm is not None and report.registration_residual_mm < 0.2
+
+
+def test_marks_out_of_reach_or_badly_placed_are_refused() -> None:
+    far = transform(np.eye(3), [1.5, 0.0, 0.0])
+    with pytest.raises(UnreachableError, match="registration mark 0 at"):
+        plan_touches(ARM, RegistrationSpec(), far)
+    with pytest.raises(ValueError, match=r"\(nearly\) on a line"):
+        RegistrationSpec(marks_S=((0.0, 0.0, 0.03), (0.05, 0.0, 0.03), (0.1, 0.001, 0.03)))
+    with pytest.raises(ValueError, match="≥ 3 points"):
+        RegistrationSpec(marks_S=((0.0, 0.0, 0.03), (0.05, 0.0, 0.03)))
+    with pytest.raises(ValueError, match="approach_m must be > 0"):
+        RegistrationSpec(approach_m=0.0)
+    with pytest.raises(ValueError, match="valid: registration, tracker"):
+        calibrate_simulated_cell(
+            ARM,
+            TrackerSpec(),
+            X_BS_DEFAULT,
+            X_BW_DEFAULT,
+            method="touch",  # type: ignore[arg-type]
+        )
+
+
+def test_the_tracker_alone_gets_the_source_as_far_as_the_gauge_allows() -> None:
+    """Fastrak-like distortion and jitter, the default 90 stops, no registration: X_BS's angle,
+    the leftover residual and the motion time within the targets; X_BS's position as good as
+    the gauge allows (its error is the true field's mean over the volume, to a few hundredths
+    of a mm)."""
+    _, report = calibrate_simulated_cell(
+        ARM, TrackerSpec(seed=2), X_BS_DEFAULT, X_BW_DEFAULT, method="tracker"
+    )
+    assert report.method == "tracker" and report.registration_residual_mm is None
+    assert report.motion_seconds == report.collection_motion_seconds
     assert report.X_BS_angle_error_deg < 0.2
     assert report.X_BS_gauge_error_mm < 0.1
     assert report.X_BS_position_error_mm == pytest.approx(report.distortion_mean_mm, abs=0.1)
@@ -176,7 +312,7 @@ def test_beyond_its_box_the_correction_is_held_at_the_surface() -> None:
     outside = transform(np.eye(3), [0.6, 0.2, 0.1])
     held = transform(np.eye(3), [0.4, 0.2, 0.1])
     np.testing.assert_allclose(c.correct(outside)[:3, :3], c.correct(held)[:3, :3], atol=1e-15)
-    assert not c.contains(outside[:3, 3]) and c.contains([0.3999, 0.2, 0.1])
+    assert not c.contains(outside[:3, 3]) and c.contains(np.array([0.3999, 0.2, 0.1]))
 
 
 # -- the file ------------------------------------------------------------------------------
@@ -206,17 +342,41 @@ def test_a_calibration_file_round_trips(calibration: TrackerCalibration, tmp_pat
     assert back.fit == calibration.fit and back.collection == calibration.collection
     assert back.motion_seconds == calibration.motion_seconds
     assert back.source == "test cell"
+    assert back.registration is not None and calibration.registration is not None
+    assert back.method == "registration"
+    assert back.registration.spec == calibration.registration.spec
+    np.testing.assert_array_equal(back.registration.touched_B, calibration.registration.touched_B)
+    assert back.registration.motion_seconds == calibration.registration.motion_seconds
+    assert back.registration.residual_mm == calibration.registration.residual_mm
     X = transform(rot_z(0.4), [0.35, 0.3, 0.06])
     np.testing.assert_allclose(back.correct(X), calibration.correct(X), atol=1e-15)
     assert not list(tmp_path.glob("*.tmp"))  # written atomically
-    bare = dataclasses.replace(calibration, correction=None, collection=None, motion_seconds=None)
+    bare = dataclasses.replace(
+        calibration, correction=None, collection=None, motion_seconds=None, registration=None
+    )
     back = load_calibration(save_calibration(bare, tmp_path / "rigid.json"))
     assert back.correction is None and back.collection is None and back.motion_seconds is None
+    assert back.registration is None and back.method == "tracker"
     np.testing.assert_array_equal(back.correct(X), X)
 
 
+def test_a_version_1_file_is_still_read(calibration: TrackerCalibration, tmp_path: Path) -> None:
+    """Version 1 (before the registration) is what a tracker-only calibration wrote; it reads
+    as one. A version 1 file that has a registration is not one."""
+    doc = json.loads(save_calibration(calibration, tmp_path / "v2.json").read_text())
+    assert doc["version"] == 2 and doc["registration"] is not None
+    old = tmp_path / "v1.json"
+    old.write_text(json.dumps(_mutated(_mutated(doc, ("registration",), _DELETE), ("version",), 1)))
+    back = load_calibration(old)
+    assert back.registration is None and back.method == "tracker"
+    np.testing.assert_allclose(back.X_BS, calibration.X_BS, atol=1e-15)
+    old.write_text(json.dumps(_mutated(doc, ("version",), 1)))
+    with pytest.raises(ConfigError, match=f"{old}: registration: not in a version 1 file"):
+        load_calibration(old)
+
+
 def _mutated(doc: dict[str, Any], path: tuple[str, ...], value: object) -> dict[str, Any]:
-    out = json.loads(json.dumps(doc))
+    out: dict[str, Any] = json.loads(json.dumps(doc))
     target = out
     for key in path[:-1]:
         target = target[key]
@@ -234,7 +394,7 @@ _DELETE = object()
     ("path", "value", "message"),
     [
         (("X_BS",), _DELETE, "X_BS: missing"),
-        (("version",), 2, "version 2: this cellctl reads version 1"),
+        (("version",), 3, "version 3: this cellctl reads versions 1, 2"),
         (("kind",), "a robot", "kind"),
         (("X_BS", "quaternion_xyzw"), [0.0, 0.0, 0.0, 0.5], r"X_BS.quaternion_xyzw: not a unit"),
         (("X_TR", "xyz_m"), [0.0, 0.1], r"X_TR.xyz_m: need numbers of shape \(3,\)"),
@@ -246,6 +406,12 @@ _DELETE = object()
         (("collection", "speed"), 1.0, "collection.speed: unknown"),
         (("fit", "holdout"), 0.9, "fit: FitSettings.holdout"),
         (("comment",), "hello", r"unknown key\(s\) comment"),
+        (("registration", "touched_B_m"), [[0.0, 0.0, 0.0]], r"touched_B_m: need .* \(3, 3\)"),
+        (("registration", "marks_S_m"), [[0.0, 0.0, 0.0]], "registration.marks_S_m: need ≥ 3"),
+        (("registration", "approach_m"), 0.0, "registration: RegistrationSpec.approach_m"),
+        (("registration", "dwell_s"), _DELETE, "registration.dwell_s: missing"),
+        (("registration", "colour"), "red", "registration.colour: unknown"),
+        (("registration",), [1, 2], "registration: need a table"),
     ],
 )
 def test_a_malformed_file_is_refused_naming_the_file_and_the_key(

@@ -21,6 +21,15 @@ mean rotation error. The source's rotation is not in the gauge: turning it would
 measured orientations in S, which the tool's varied orientations tell from a rotation of the
 receiver's axes.
 
+With a registration (`calibration.registration`: the pen tip touched marks on the source's
+housing, known in S), the position gauge is fixed by the marks instead: the correction's
+position part keeps its constant (it carries the field's mean), so the stops say nothing more
+about X_BS's position, and the marks' residuals X_BS·m_k − p_k [m] join the fit to say it.
+X_BS's rotation still comes from the stops (0.001–0.008°; the marks alone give it to about
+0.09°, and are outweighed). X_BS is then the true one, to the touches' noise; the composite
+X_BS · D⁻¹(X_SR) is the same as without them. The rotation's gauge (X_TR against D's mean
+rotation) is left as it was: no mark on the source tells how the receiver sits on the tool.
+
 A share of the stops is held out of every fit: the residual reported is theirs.
 """
 
@@ -31,6 +40,7 @@ from scipy.optimize import least_squares
 
 from cellctl.calibration.collect import CollectionSpec
 from cellctl.calibration.correction import DistortionCorrection, features, monomials
+from cellctl.calibration.registration import Registration, kabsch
 from cellctl.calibration.tracker import FitSettings, Residuals, TrackerCalibration
 from cellctl.geometry import Array, inverse, rotation_angle, so3_exp, so3_log, transform
 
@@ -44,15 +54,6 @@ def log_batch(R: Array) -> Array:
     with np.errstate(invalid="ignore", divide="ignore"):
         k = np.where(angle < 1e-9, 1.0, angle / np.sin(angle))
     return np.asarray(vee * k[:, None])
-
-
-def _kabsch(a: Array, b: Array) -> tuple[Array, Array]:
-    """R, t minimising Σ|R·a + t − b|²."""
-    ca, cb = a.mean(axis=0), b.mean(axis=0)
-    u, _, vt = np.linalg.svd((a - ca).T @ (b - cb))
-    d = np.sign(np.linalg.det(vt.T @ u.T))
-    R = vt.T @ np.diag([1.0, 1.0, d]) @ u.T
-    return R, cb - R @ ca
 
 
 def _pose(x: Array) -> Array:
@@ -83,8 +84,12 @@ def calibrate_tracker(
     settings: FitSettings | None = None,
     collection: CollectionSpec | None = None,
     motion_seconds: float | None = None,
+    registration: Registration | None = None,
 ) -> TrackerCalibration:
-    """Fit X_BS, X_TR and the distortion from paired stops (N, 4, 4) (module doc)."""
+    """Fit X_BS, X_TR and the distortion from paired stops (N, 4, 4) (module doc); with a
+    `registration`, X_BS's position from its touched marks and the correction free to carry
+    the field's mean position error. `motion_seconds` [s] is the collection's (the
+    registration's is added)."""
     s = settings or FitSettings()
     n_terms = len(monomials(s.degree))
     if X_BT.shape != X_SR.shape or X_BT.ndim != 3 or X_BT.shape[1:] != (4, 4):
@@ -101,7 +106,7 @@ def calibrate_tracker(
     BT, SR = X_BT[train], X_SR[train]
 
     # 1. A start: the receiver near the tool point, so its path in B is the tool's.
-    R, t = _kabsch(SR[:, :3, 3], BT[:, :3, 3])
+    R, t = kabsch(SR[:, :3, 3], BT[:, :3, 3])
     X_BS0 = transform(R, t)
     X_TR0 = np.mean([inverse(bt) @ X_BS0 @ sr for bt, sr in zip(BT, SR, strict=True)], axis=0)
     u, _, vt = np.linalg.svd(X_TR0[:3, :3])
@@ -116,7 +121,9 @@ def calibrate_tracker(
     rigid = least_squares(rigid_cost, x0, method="lm").x
     dp_r, dw_r = stop_residuals(_pose(rigid[:6]), _pose(rigid[6:]), X_BT[test], X_SR[test])
 
-    # 3. Rigid and correction together, the correction with zero mean over the fitted stops.
+    # 3. Rigid and correction together. The rotation's correction has zero mean over the
+    # fitted stops (X_TR's rotation takes its mean: the gauge no data here can fix); so has
+    # the position's, unless the registration fixes the source's position instead.
     p_S = X_SR[:, :3, 3]
     center = 0.5 * (p_S[train].min(axis=0) + p_S[train].max(axis=0))
     half_size = np.maximum(0.5 * (p_S[train].max(axis=0) - p_S[train].min(axis=0)), 1e-3)
@@ -124,21 +131,35 @@ def calibrate_tracker(
     mean_f = F[train].mean(axis=0)
     G = (F - mean_f)[:, 1:]  # no constant: the gauge
     G_pinv = np.linalg.pinv(G[train])
-    project = np.eye(int(train.sum())) - G[train] @ G_pinv
+    project_w = np.eye(int(train.sum())) - G[train] @ G_pinv
+    if registration is None:
+        P_pinv, project_p = G_pinv, project_w
+        marks_S, marks_B = np.zeros((0, 3)), np.zeros((0, 3))
+        start = rigid
+    else:
+        P_pinv = np.linalg.pinv(F[train])  # with the constant: the field's mean
+        project_p = np.eye(int(train.sum())) - F[train] @ P_pinv
+        marks_S, marks_B = registration.spec.marks, np.asarray(registration.touched_B)
+        start = np.concatenate([_pack(registration.X_BS), rigid[6:]])
 
     def joint_cost(x: Array) -> Array:
-        dp, dw = stop_residuals(_pose(x[:6]), _pose(x[6:]), BT, SR)
-        return np.concatenate([(project @ dp).ravel(), w * (project @ dw).ravel()])
+        X_BS = _pose(x[:6])
+        dp, dw = stop_residuals(X_BS, _pose(x[6:]), BT, SR)
+        # [m] the marks, weighted as the stops' positions: the only word on the source's
+        # position once the correction's constant is free
+        dm = marks_S @ X_BS[:3, :3].T + X_BS[:3, 3] - marks_B
+        return np.concatenate([(project_p @ dp).ravel(), w * (project_w @ dw).ravel(), dm.ravel()])
 
-    joint = least_squares(joint_cost, rigid, method="lm").x
+    joint = least_squares(joint_cost, start, method="lm").x
     X_BS, X_TR = _pose(joint[:6]), _pose(joint[6:])
     dp, dw = stop_residuals(X_BS, X_TR, BT, SR)
-    cp, cw = G_pinv @ dp, G_pinv @ dw  # (F − 1, 3)
+    cw = G_pinv @ dw  # (F − 1, 3)
 
     def full(c: Array) -> Array:  # fold the mean into the constant term
         return np.vstack([-(mean_f[1:] @ c)[None, :], c])
 
-    correction = DistortionCorrection(center, half_size, s.degree, full(cp), full(cw))
+    position_coefs = full(G_pinv @ dp) if registration is None else P_pinv @ dp
+    correction = DistortionCorrection(center, half_size, s.degree, position_coefs, full(cw))
     dp_t, dw_t = stop_residuals(X_BS, X_TR, X_BT[test], X_SR[test])
     fp, fw = correction.error_at(p_S[test])
     return TrackerCalibration(
@@ -155,5 +176,12 @@ def calibrate_tracker(
         held_out=int(test.sum()),
         fit=s,
         collection=collection,
-        motion_seconds=motion_seconds,
+        motion_seconds=_total_motion(motion_seconds, registration),
+        registration=registration,
     )
+
+
+def _total_motion(collection_s: float | None, registration: Registration | None) -> float | None:
+    if registration is None or collection_s is None:
+        return collection_s
+    return collection_s + (registration.motion_seconds or 0.0)

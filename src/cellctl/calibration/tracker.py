@@ -1,8 +1,11 @@
 """The tracker calibration — the source pose X_BS in the robot base, the receiver on the tool
-X_TR, the field correction, and what they are worth — and its file (JSON, versioned).
+X_TR, the field correction, the touched marks X_BS's position came from (if any), and what
+they are worth — and its file (JSON, versioned).
 
 `calibration.fit.calibrate_tracker` makes one from paired stops; `save_calibration` and
-`load_calibration` keep it. A malformed file is refused with a ConfigError naming the file and
+`load_calibration` keep it. Version 2 added "registration" (the marks in S, where they were
+touched in B, the touch settings); version 1 files, written before, are still read (as
+tracker-only calibrations). A malformed file is refused with a ConfigError naming the file and
 the key.
 """
 
@@ -20,6 +23,7 @@ import numpy as np
 
 from cellctl.calibration.collect import CollectionSpec
 from cellctl.calibration.correction import DistortionCorrection, monomials
+from cellctl.calibration.registration import Registration, RegistrationSpec
 from cellctl.errors import ConfigError
 from cellctl.geometry import Array, quaternion_from_rotation, rotation_from_quaternion
 
@@ -52,7 +56,7 @@ class FitSettings:
 
 @dataclass(frozen=True)
 class TrackerCalibration:
-    X_BS: Array  # (4, 4) the source in the robot base, in the zero-mean gauge (module doc)
+    X_BS: Array  # (4, 4) the source in the robot base: registered, or in the zero-mean gauge
     X_TR: Array  # (4, 4) the receiver on the tool
     correction: DistortionCorrection | None
     residuals: Residuals
@@ -62,6 +66,13 @@ class TrackerCalibration:
     collection: CollectionSpec | None = None  # how the stops were taken, if known
     motion_seconds: float | None = None  # [s] the collection's robot motion, if known
     source: str = ""  # what was calibrated (a cell file, a tracker), free text
+    registration: Registration | None = None  # the touched marks X_BS's position came from
+
+    @property
+    def method(self) -> str:
+        """ "registration" (X_BS's position from the touched marks, the correction carrying the
+        field's mean) or "tracker" (the tracker alone: X_BS in the zero-mean gauge)."""
+        return "tracker" if self.registration is None else "registration"
 
     @property
     def residual_after_mm(self) -> float:
@@ -80,7 +91,13 @@ class TrackerCalibration:
         return self.residuals.rigid_angle_deg
 
     def report(self) -> dict[str, float]:
+        registered = (
+            {}
+            if self.registration is None
+            else {"registration_residual_mm": self.registration.residual_mm}
+        )
         return {
+            **registered,
             "residual_rms_mm": self.residuals.position_mm,
             "residual_rigid_only_rms_mm": self.residuals.rigid_position_mm,
             "residual_rms_deg": self.residuals.angle_deg,
@@ -95,12 +112,15 @@ class TrackerCalibration:
 # -- the file --------------------------------------------------------------------------------
 
 KIND = "cellctl tracker calibration"
-VERSION = 1
+VERSION = 2  # 2 added "registration"; version 1 files (without it) are still read
+READS = (1, 2)
 FRAMES = (
     "X_AB is frame B's pose in frame A; B robot base, S tracker source, T tool tip, R receiver. "
     "Positions [m], quaternions (x, y, z, w). The correction's monomials are over "
     "(p_S − center_S_m) / half_size_m, clamped to ±1; it subtracts Σ coef·monomial from the "
-    "position (in S) and turns the orientation by −Σ coef·monomial (a rotation vector in R)."
+    "position (in S) and turns the orientation by −Σ coef·monomial (a rotation vector in R). "
+    "registration (if not null): marks_S_m the housing's fiducial marks in S, touched_B_m where "
+    "the pen tip found each in B; X_BS's position was fitted to them."
 )
 _TOP_KEYS = (
     "kind",
@@ -114,6 +134,7 @@ _TOP_KEYS = (
     "fit",
     "collection",
     "motion_seconds",
+    "registration",
 )
 
 
@@ -139,6 +160,7 @@ def save_calibration(cal: TrackerCalibration, path: str | Path) -> Path:
         "fit": dataclasses.asdict(cal.fit),
         "collection": None if cal.collection is None else _collection_doc(cal.collection),
         "motion_seconds": cal.motion_seconds,
+        "registration": None if cal.registration is None else _registration_doc(cal.registration),
     }
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n", encoding="utf-8")
@@ -164,8 +186,13 @@ def load_calibration(path: str | Path) -> TrackerCalibration:
         )
     if r.get(top, "kind") != KIND:
         raise ConfigError(f"{path}: kind: {top.get('kind')!r}, need {KIND!r}")
-    if r.integer(top, "version") != VERSION:
-        raise ConfigError(f"{path}: version {top['version']}: this cellctl reads version {VERSION}")
+    version = r.integer(top, "version")
+    if version not in READS:
+        raise ConfigError(
+            f"{path}: version {version}: this cellctl reads versions {', '.join(map(str, READS))}"
+        )
+    if version == 1 and "registration" in top:
+        raise ConfigError(f"{path}: registration: not in a version 1 file (version 2 has it)")
     res = r.table(r.get(top, "residuals"), "residuals")
     residuals = Residuals(
         position_mm=r.number(res, "position_rms_mm", "residuals."),
@@ -185,6 +212,7 @@ def load_calibration(path: str | Path) -> TrackerCalibration:
     correction = top.get("correction")
     collection = top.get("collection")
     motion = top.get("motion_seconds")
+    registration = top.get("registration")
     source = top.get("source", "")
     if not isinstance(source, str):
         raise ConfigError(f"{path}: source: need a string, got {source!r}")
@@ -199,6 +227,7 @@ def load_calibration(path: str | Path) -> TrackerCalibration:
         collection=None if collection is None else r.collection(collection),
         motion_seconds=None if motion is None else r.number(top, "motion_seconds"),
         source=source,
+        registration=None if registration is None else r.registration(registration),
     )
 
 
@@ -225,6 +254,17 @@ def _collection_doc(c: CollectionSpec) -> dict[str, Any]:
     return {
         "center_B_m": list(d.pop("center_B")),
         "half_size_m": list(d.pop("half_size")),
+        **d,
+    }
+
+
+def _registration_doc(reg: Registration) -> dict[str, Any]:
+    d = dataclasses.asdict(reg.spec)
+    return {
+        "marks_S_m": [list(m) for m in d.pop("marks_S")],
+        "touched_B_m": np.asarray(reg.touched_B, dtype=float).tolist(),
+        "residual_rms_mm": reg.residual_mm,  # for the reader; recomputed on load
+        "motion_seconds": reg.motion_seconds,
         **d,
     }
 
@@ -326,6 +366,38 @@ class _Reader:
             )
         except ValueError as exc:
             raise ConfigError(f"{self.where}: collection: {exc}") from exc
+
+    def registration(self, value: object) -> Registration:
+        t = self.table(value, "registration")
+        p = "registration."
+        valid = {"marks_S_m", "touched_B_m", "residual_rms_mm", "motion_seconds"}
+        valid |= set(_REGISTRATION_SPEC)
+        unknown = sorted(set(t) - valid)
+        if unknown:
+            raise self.fail(p + unknown[0], f"unknown; valid: {', '.join(sorted(valid))}")
+        marks = self.get(t, "marks_S_m", p)
+        n = len(marks) if isinstance(marks, list) else 0
+        if n < 3:
+            raise self.fail(p + "marks_S_m", f"need ≥ 3 points (x, y, z) [m], got {marks!r}")
+        marks_S = self.array(t, "marks_S_m", (n, 3), p)
+        touched = self.array(t, "touched_B_m", (n, 3), p)
+        motion = t.get("motion_seconds")
+        try:
+            spec = RegistrationSpec(
+                marks_S=tuple((float(a), float(b), float(c)) for a, b, c in marks_S),
+                **{n_: self.number(t, n_, p) for n_ in _REGISTRATION_SPEC},
+            )
+        except ValueError as exc:
+            raise ConfigError(f"{self.where}: registration: {exc}") from exc
+        self.number(t, "residual_rms_mm", p)
+        return Registration(
+            spec, touched, None if motion is None else self.number(t, "motion_seconds", p)
+        )
+
+
+_REGISTRATION_SPEC = tuple(
+    f.name for f in dataclasses.fields(RegistrationSpec) if f.name != "marks_S"
+)
 
 
 def _has_bool(v: object) -> bool:

@@ -1,11 +1,13 @@
 """The cell's tracker calibration: made once (`cellctl calibrate tracker CELL.toml`, or by the
 first `cellctl run` that finds the file missing), then read by the robot device.
 
-In a simulated cell the calibration runs the stop-and-go collection against the same simulated
-tracker the tracker device runs (same spec, same seed: the same field), the receiver on the
-tool, and compares what it found with the world's hidden truth. A real tracker would be
-calibrated the same way with the robot moving; that needs the robot's driver, which does not
-exist yet.
+In a simulated cell the calibration first touches the marks on the source's housing with the
+pen tip (the registration: X_BS's position), then runs the stop-and-go collection against the
+same simulated tracker the tracker device runs (same spec, same seed: the same field), the
+receiver on the tool, and compares what it found with the world's hidden truth. `method =
+"tracker"` skips the touches (X_BS is then off by the field's mean, `calibration.fit`). A
+real tracker would be calibrated the same way with the robot moving; that needs the robot's
+driver, which does not exist yet.
 """
 
 from __future__ import annotations
@@ -14,7 +16,13 @@ import logging
 from pathlib import Path
 from typing import Any
 
-from cellctl.calibration import calibrate_simulated_cell, load_calibration, save_calibration
+from cellctl.calibration import (
+    METHODS,
+    calibrate_simulated_cell,
+    load_calibration,
+    save_calibration,
+)
+from cellctl.calibration.simulated import Method
 from cellctl.cell.config import CellFile
 from cellctl.devices.tracker import TrackerDeviceConfig, tracker_spec
 from cellctl.errors import ConfigError
@@ -23,8 +31,13 @@ from cellctl.robots import load_arm
 logger = logging.getLogger("cellctl.cell")
 
 
-def calibrate_cell(cell: CellFile, *, progress: bool, path: Path | None = None) -> dict[str, Any]:
-    """Calibrate the cell's tracker and write the calibration file; return the figures."""
+def calibrate_cell(
+    cell: CellFile, *, progress: bool, path: Path | None = None, method: Method = "registration"
+) -> dict[str, Any]:
+    """Calibrate the cell's tracker and write the calibration file; return the figures.
+    `method`: "registration" (the source's marks touched first) or "tracker" (alone)."""
+    if method not in METHODS:
+        raise ConfigError(f"calibration method {method!r}; valid: {', '.join(METHODS)}")
     target = path or cell.calibration
     if target is None:
         raise ConfigError(f"{cell.path} [cell].calibration: no calibration file named")
@@ -36,12 +49,13 @@ def calibrate_cell(cell: CellFile, *, progress: bool, path: Path | None = None) 
         )
     arm = load_arm(str(cell.tables["robot"].get("robot", "crs-a255")))
     calibration, report = calibrate_simulated_cell(
-        arm, tracker_spec(tracker), cell.X_BS, cell.X_BW, progress=progress
+        arm, tracker_spec(tracker), cell.X_BS, cell.X_BW, method=method, progress=progress
     )
     save_calibration(calibration, target)
     logger.info(
-        "calibrated: X_BS to %.2f mm / %.3f deg of the truth; %.3f mm RMS left (held out); "
-        "%.0f s of motion; written to %s",
+        "calibrated (%s): X_BS to %.2f mm / %.3f deg of the truth; %.3f mm RMS left (held "
+        "out); %.0f s of motion; written to %s",
+        report.method,
         report.X_BS_position_error_mm,
         report.X_BS_angle_error_deg,
         report.residual_rms_mm,
@@ -62,8 +76,12 @@ def ensure_calibration(cell: CellFile, *, progress: bool) -> dict[str, Any]:
     return {
         "file": str(cell.calibration),
         "made_now": False,
+        "method": calibration.method,
         "residual_rms_mm": calibration.residual_after_mm,
         "residual_rigid_only_rms_mm": calibration.residual_before_mm,
         "motion_seconds": calibration.motion_seconds,
         "stops": calibration.stops,
+        "registration_residual_mm": None
+        if calibration.registration is None
+        else calibration.registration.residual_mm,
     }
