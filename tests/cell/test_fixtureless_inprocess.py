@@ -44,14 +44,14 @@ def test_uncalibrated_distortion_shows_in_the_tip_as_the_trackers_static_error()
 
 
 def test_the_calibrated_cell_draws_within_the_issue_targets() -> None:
-    """From a stop-and-go motion of the receiver on the tool (under 60 s): the source pose in
-    the base (the seed's unknown) and a field correction. X_BS's position is only as good as
-    the gauge allows (the true distortion's mean over the volume: calibration.fit); the
-    composite the cell uses is far better. With it the pen stays within 0.3 mm RMS and 1 mm."""
+    """From touching three marks on the source housing and a stop-and-go motion of the
+    receiver on the tool (under 60 s in all): the source pose in the base (the seed's unknown)
+    to the issue's 1 mm and 0.2°, and a field correction. With it the pen stays within 0.3 mm
+    RMS and 1 mm."""
     setup = FixturelessSetup(motion=PaletteMotion(kind="arc", turn_rate=0.5), laps=1.0)
     cal, report = calibrate_with_report(ARM, setup)
     assert report.X_BS_angle_error_deg < 0.2
-    assert report.X_BS_position_error_mm == pytest.approx(report.distortion_mean_mm, abs=0.1)
+    assert report.X_BS_position_error_mm < 1.0
     assert report.residual_rms_mm < 0.25
     assert report.motion_seconds < 60.0
     calibrated = run_fixtureless(ARM, dataclasses.replace(setup, calibration=cal)).report()

@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from cellctl.calibration import METHODS
 from cellctl.cell.calibrate import calibrate_cell
 from cellctl.cell.config import load_cell
 
@@ -22,13 +23,22 @@ def register(sub: Any) -> None:
     t.add_argument("cell", type=Path, help="cell file, e.g. cells/fixtureless.toml")
     t.add_argument("-o", "--output", type=Path, default=None, help="instead of the cell's file")
     t.add_argument("--json", type=Path, default=None, help="write the figures as JSON")
+    t.add_argument(
+        "--method",
+        choices=METHODS,
+        default=METHODS[0],
+        help="registration: touch the source housing's marks first (default); tracker: the "
+        "tracker's stops alone (X_BS then off by the field's mean over the volume)",
+    )
     t.set_defaults(run=_tracker)
 
 
 def _tracker(args: argparse.Namespace) -> int:
     logging.basicConfig(level=logging.INFO, format="cellctl: %(message)s")
     cell = load_cell(args.cell)
-    figures = calibrate_cell(cell, progress=sys.stderr.isatty(), path=args.output)
+    figures = calibrate_cell(
+        cell, progress=sys.stderr.isatty(), path=args.output, method=args.method
+    )
     if args.json is not None:
         args.json.write_text(json.dumps(figures, indent=2) + "\n")
     print(
