@@ -16,6 +16,7 @@ from cellctl.cli import (
     replay,
     robot,
     run,
+    study,
     view,
 )
 from cellctl.errors import CellctlError
@@ -31,6 +32,7 @@ COMMANDS = (
     run,
     replay,
     view,
+    study,
 )  # each: register(subparsers)
 
 

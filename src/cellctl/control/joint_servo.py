@@ -18,13 +18,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
 from cellctl.dynamics.arm_plant import JointFriction
 from cellctl.geometry import Array
+
+if TYPE_CHECKING:
+    from cellctl.control.friction_compensation import Compensation
 
 
 @dataclass(frozen=True)
@@ -74,6 +77,7 @@ class JointServo:
         velocity_cutoff_hz: float = 150.0,
         position_limits: tuple[Array, Array] | None = None,
         velocity_limit: Array | None = None,
+        compensation: Compensation | None = None,
     ) -> None:
         self.model = model
         self.data = model.createData()
@@ -96,10 +100,15 @@ class JointServo:
             self._lower = np.array(position_limits[0], dtype=float)
             self._upper = np.array(position_limits[1], dtype=float)
         self._v_limit = None if velocity_limit is None else np.array(velocity_limit, float)
+        # Optional friction compensation (dither, a model compensator; friction_compensation.py),
+        # added before the torque limit. Its time is the servo's: ticks since reset × dt.
+        self.compensation = compensation
+        self._ticks = 0
 
     def reset(self) -> None:
         self._q_prev = None
         self._v_est = np.zeros(self.model.nv)
+        self._ticks = 0
 
     def update(
         self, q_measured: Array, q_ref: Array, v_ref: Array, a_ref: Array | None = None
@@ -115,6 +124,7 @@ class JointServo:
             v_ref = np.minimum(np.maximum(v_ref, -self._v_limit), self._v_limit)
         error = q_ref - q_measured
         tau = self.gains.kp * error + self.gains.kd * (v_ref - self._v_est)
+        feedback = tau
         if a_ref is not None and self.gravity_compensation:
             tau = tau + pin.rnea(self.model, self.data, q_measured, self._zero, a_ref)
         elif a_ref is not None:  # M(q̂)·q̈_ref alone: RNEA less its gravity part
@@ -124,6 +134,10 @@ class JointServo:
             tau = tau + pin.computeGeneralizedGravity(self.model, self.data, q_measured)
         if self.friction_feedforward is not None:
             tau = tau + self.friction_feedforward.torque(v_ref)
+        if self.compensation is not None:
+            t = self._ticks * self.dt
+            tau = tau + self.compensation.torque(t, q_measured, self._v_est, feedback)
+        self._ticks += 1
         limit = self.torque_limit
         limited = np.minimum(np.maximum(tau, -limit), limit)
         return ServoOutput(limited, tau, limited != tau, error, self._v_est)
