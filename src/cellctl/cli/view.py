@@ -44,11 +44,12 @@ def register(sub: Any) -> None:
 
 def mesh_endpoints(cell: CellFile) -> BusConfig:
     """A peer connecting to every process of the cell's mesh (or a client of its router)."""
+    from cellctl.view import mesh_peer
+
     plan = cell.bus
     if plan.mode == "client":
         return BusConfig(mode="client", connect=plan.connect)
-    ports = range(plan.port, plan.port + len(DEVICE_ORDER) + 1)
-    return BusConfig(connect=tuple(f"tcp/{plan.host}:{p}" for p in ports))
+    return mesh_peer(plan.host, plan.port, len(DEVICE_ORDER) + 1)  # the daemon and each device
 
 
 def _run(args: argparse.Namespace) -> int:

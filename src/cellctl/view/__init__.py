@@ -24,6 +24,7 @@ from cellctl.view._viewer import (
     VIEWER_DEVICE,
     Viewer,
     ViewerStats,
+    mesh_peer,
     start_replay,
     start_viewer,
 )
@@ -38,6 +39,7 @@ __all__ = [
     "Picture",
     "Viewer",
     "ViewerStats",
+    "mesh_peer",
     "start_replay",
     "start_viewer",
 ]

@@ -81,7 +81,9 @@ class Panels:
                     viser.uplot.Series(label="t [s]"),
                     viser.uplot.Series(label="tip error [mm]", stroke="#c0392b", width=1.5),
                 ),
-                scales={"x": viser.uplot.Scale(auto=False, range=(-PLOT_WINDOW_S, 0.0))},
+                scales={
+                    "x": viser.uplot.Scale(time=False, auto=False, range=(-PLOT_WINDOW_S, 0.0))
+                },
                 title="tip error, pen down [mm]",
                 aspect=1.6,
             )

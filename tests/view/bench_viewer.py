@@ -1,0 +1,249 @@
+"""What the viewer costs and how fast it is: the figures of docs/viewer.md.
+
+    python tests/view/bench_viewer.py jitter [--seconds 15]     # servo jitter ± a browser
+    python tests/view/bench_viewer.py cell
+    python tests/view/bench_viewer.py screenshot runs/fixtureless-calibrated.mcap
+
+`jitter`: a fake cell (`fake_cell`, the real streams at their rates) in its own process; a
+servo probe in another — the 1 kHz loop of `cellctl bench bus` (`ArmLoop.tick` each period,
+its period error measured) — runs `--seconds` in each of three conditions: no viewer; the
+viewer attached (its own process, as `cellctl view` runs); the viewer with a headless chromium
+showing the page. It prints p50/p99/max of |period error| and the p99 ratios.
+
+`cell`: the real cell (`cellctl run cells/fixtureless.toml --headless`, its own processes),
+with the viewer attached and a headless chromium: the page's ready time (from the viewer's
+start to the arm's pixels on the canvas), the scene updates per second while the cell draws.
+
+`screenshot`: docs/img/viewer.png, a recording replayed and paused 7 s into the drawing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from selenium.webdriver.common.by import By
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT))
+
+from tests.cell.ports import free_port_block  # noqa: E402
+from tests.view import browser  # noqa: E402
+
+from cellctl.view import start_viewer  # noqa: E402
+
+NOTICE_CLOSE = ".mantine-Notification-root button"
+PROBE = """
+import json, os, sys
+import numpy as np
+from cellctl.bench.bus import _servo_jitter
+from cellctl.robots import load_arm
+try:
+    os.nice(-10)  # as the device processes ask (cellctl.devices.runner.PRIORITY)
+except OSError:
+    pass
+errors = np.abs(_servo_jitter(load_arm("crs-a255"), float(sys.argv[1]))) * 1e6
+print(json.dumps(errors.round(1).tolist()))
+"""
+FAKE = """
+import sys, time
+sys.path.insert(0, sys.argv[2])
+from tests.view.fake_cell import FakeCell
+cell = FakeCell(int(sys.argv[1]))
+print("up", flush=True)
+sys.stdin.readline()
+cell.close()
+"""
+VIEWER = """
+import sys, time
+from cellctl.bus.config import BusConfig
+from cellctl.view import start_viewer
+sys.path.insert(0, sys.argv[3])
+from tests.view import fake_cell
+v = start_viewer(BusConfig.connector(int(sys.argv[1])), fake_cell.CELL, port=int(sys.argv[2]),
+                 X_BW=fake_cell.X_BW, X_BS=fake_cell.X_BS)
+print(v.url, flush=True)
+sys.stdin.readline()
+s = v.stats(window_s=5.0)
+print(f"{s.updates / s.seconds:.1f} {s.rate_hz:.1f}", flush=True)
+v.close()
+"""
+
+
+def _probe(seconds: float) -> list[float]:
+    """|period error| [µs] of each period of the servo probe, run `seconds`."""
+    out = subprocess.run(
+        [sys.executable, "-c", PROBE, str(seconds)], capture_output=True, text=True, check=True
+    )
+    errors: list[float] = json.loads(out.stdout.strip().splitlines()[-1])
+    return errors
+
+
+def _started(args: list[str]) -> tuple[subprocess.Popen[str], str]:
+    process = subprocess.Popen(
+        [sys.executable, "-c", *args], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+    )
+    assert process.stdout is not None
+    line = process.stdout.readline().strip()
+    while line and not (line == "up" or line.startswith("http")):
+        line = process.stdout.readline().strip()
+    return process, line
+
+
+def _finish(process: subprocess.Popen[str]) -> str:
+    out, _ = process.communicate("done\n", timeout=30)
+    return out.strip()
+
+
+NONE, VIEWER_ONLY, BROWSER = "no viewer", "viewer, no browser", "viewer + headless chromium"
+
+
+def jitter(seconds: float, rounds: int) -> None:
+    """Each round: the viewer alone, then with the browser, then no viewer; pooled."""
+    bus_port = free_port_block(1)
+    cell, _ = _started([FAKE, str(bus_port), str(ROOT)])
+    errors: dict[str, list[float]] = {NONE: [], VIEWER_ONLY: [], BROWSER: []}
+    p99s: dict[str, list[float]] = {k: [] for k in errors}
+    rates: list[str] = []
+
+    def measure(name: str) -> None:
+        e = _probe(seconds)
+        errors[name] += e
+        p99s[name].append(float(np.percentile(e, 99)))
+
+    try:
+        time.sleep(1.0)
+        for _ in range(rounds):
+            viewer, url = _started([VIEWER, str(bus_port), str(free_port_block(1)), str(ROOT)])
+            try:
+                time.sleep(1.0)
+                measure(VIEWER_ONLY)
+                with browser.chromium() as driver:
+                    driver.get(url.replace("localhost", "127.0.0.1"))
+                    browser.wait_for(lambda: browser.arm_pixels(driver) > 1000, 60, "the arm")
+                    measure(BROWSER)
+                rates.append(_finish(viewer).splitlines()[0])
+            finally:
+                if viewer.poll() is None:
+                    viewer.kill()
+            measure(NONE)
+    finally:
+        _finish(cell)
+    for name, e in errors.items():
+        a = np.asarray(e)
+        rounds_p99 = " ".join(f"{p:.0f}" for p in p99s[name])
+        print(
+            f"{name:28s} |period error| p50 {np.percentile(a, 50):5.1f} µs  "
+            f"p99 {np.percentile(a, 99):7.1f} µs  max {a.max():8.1f} µs  "
+            f"({len(a)} periods; p99 per round {rounds_p99})"
+        )
+    p99 = {name: float(np.percentile(e, 99)) for name, e in errors.items()}
+    print(f"p99 ratio, viewer + browser / viewer alone: {p99[BROWSER] / p99[VIEWER_ONLY]:.2f}")
+    print(f"p99 ratio, viewer + browser / no viewer:    {p99[BROWSER] / p99[NONE]:.2f}")
+    print(f"p99 ratio, viewer alone / no viewer:        {p99[VIEWER_ONLY] / p99[NONE]:.2f}")
+    print(f"scene updates per second (whole run, last 5 s) per round: {'; '.join(rates)}")
+
+
+def cell_run(screenshot: Path | None) -> None:
+    from cellctl.bus.messages import RobotMode
+    from cellctl.bus.session import Bus
+    from cellctl.cell.config import load_cell
+    from cellctl.cli.view import mesh_endpoints
+
+    cell = load_cell(ROOT / "cells" / "fixtureless.toml").with_port(free_port_block(4))
+    run = subprocess.Popen(
+        [sys.executable, "-m", "cellctl", "run", str(cell.path), "--headless", "--no-progress",
+         "--no-compare-uncorrected", "--port", str(cell.bus.port), "--run-dir", "/tmp/viewbench"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    modes: list[RobotMode] = []
+    try:
+        with Bus(mesh_endpoints(cell)) as bus, browser.chromium() as driver:
+            bus.subscribe(f"cellctl/{cell.name}/robot/mode", RobotMode, modes.append)
+            browser.wait_for(lambda: modes and modes[-1].mode == "running", 60, "the cell")
+            started = time.monotonic()
+            viewer = start_viewer(
+                mesh_endpoints(cell),
+                cell.name,
+                port=free_port_block(1),
+                X_BW=cell.X_BW,
+                X_BS=cell.X_BS,
+                task=cell.task,
+            )
+            with viewer:
+                served = time.monotonic() - started
+                driver.get(viewer.url)
+                loaded = time.monotonic() - started
+                browser.wait_for(lambda: browser.arm_pixels(driver) > browser.ARM_PIXELS, 60, "arm")
+                ready = time.monotonic() - started
+                browser.wait_for(lambda: len(viewer.source.ink) > 500, 60, "2 s of ink")
+                rate = viewer.stats(window_s=2.0)
+                if screenshot is not None:  # without the "software WebGL" notice
+                    for close in driver.find_elements(By.CSS_SELECTOR, NOTICE_CLOSE):
+                        close.click()
+                    browser.tab(driver, "Tip error").click()
+                    driver.save_screenshot(str(screenshot))
+                picture = viewer.source.picture(time.monotonic())
+        print(
+            f"page ready {ready:.2f} s after start_viewer (server up {served:.2f} s, page loaded "
+            f"{loaded:.2f} s, then the arm's pixels on the canvas), the cell drawing meanwhile"
+        )
+        print(f"scene updates {rate.rate_hz:.1f} per second over 2 s while the cell draws")
+        error = f"{picture.error_mm[-1]:.3f} mm" if len(picture.error_mm) else "—"
+        print(f"mode {picture.mode}; tip error now {error}")
+    finally:
+        run.wait(timeout=120)
+
+
+def screenshot(recording: Path, out: Path, seconds_drawn: float = 7.0) -> None:
+    """The docs' picture: a replay, paused `seconds_drawn` into the drawing, Tip error tab."""
+    from cellctl.cell.config import load_cell
+    from cellctl.view import start_replay
+
+    cell = load_cell(ROOT / "cells" / "fixtureless.toml")
+    with browser.chromium() as driver:
+        viewer = start_replay(
+            recording,
+            port=free_port_block(1),
+            X_BW=cell.X_BW,
+            X_BS=cell.X_BS,
+            task=cell.task,
+            playing=False,
+        )
+        with viewer:
+            run = viewer.source.recording  # type: ignore[attr-defined]
+            viewer.source.playhead.seek(run.ink_t[0] - run.start + seconds_drawn)  # type: ignore[attr-defined]
+            driver.set_window_size(1280, 800)
+            driver.get(viewer.url)
+            browser.wait_for(lambda: browser.arm_pixels(driver) > browser.ARM_PIXELS, 60, "arm")
+            for close in driver.find_elements(By.CSS_SELECTOR, NOTICE_CLOSE):
+                close.click()
+            browser.tab(driver, "Tip error").click()
+            time.sleep(3.0)
+            driver.save_screenshot(str(out))
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("what", choices=("jitter", "cell", "screenshot"))
+    parser.add_argument("recording", type=Path, nargs="?", help="screenshot: the MCAP file")
+    parser.add_argument("--seconds", type=float, default=8.0, help="[s] per condition and round")
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--screenshot", type=Path, default=None)
+    args = parser.parse_args()
+    if args.what == "jitter":
+        jitter(args.seconds, args.rounds)
+    elif args.what == "screenshot":
+        screenshot(args.recording, args.screenshot or ROOT / "docs" / "img" / "viewer.png")
+    else:
+        cell_run(args.screenshot)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
