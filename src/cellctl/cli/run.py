@@ -16,14 +16,17 @@ import threading
 from pathlib import Path
 from typing import Any
 
-from cellctl.cell.config import load_cell
+from cellctl.cell.config import CellFile, load_cell
 from cellctl.cell.run import RunOptions, run_cell
 
 
 def register(sub: Any) -> None:
     p = sub.add_parser("run", help="run a cell: devices as processes on Zenoh, recorded")
     p.add_argument("cell", type=Path, help="cell file, e.g. cells/fixtureless.toml")
-    p.add_argument("--headless", action="store_true", help="no viewer (the default for now)")
+    view = p.add_mutually_exclusive_group()
+    view.add_argument("--headless", action="store_true", help="no viewer (the default)")
+    view.add_argument("--view", action="store_true", help="serve the live viewer in the browser")
+    p.add_argument("--view-port", type=int, default=8080, help="the viewer's HTTP port")
     p.add_argument("--duration", type=float, default=None, help="[s] stop each phase after this")
     p.add_argument("--task", type=Path, default=None, help="task file instead of the cell's")
     p.add_argument("--report", type=Path, default=None, help="write the run report (JSON)")
@@ -58,9 +61,33 @@ def _run(args: argparse.Namespace) -> int:
         compare_uncorrected=args.compare_uncorrected,
         plot=args.plot,
     )
-    report = run_cell(cell, options, interrupted)
+    viewer = _start_viewer(cell, args.view_port) if args.view else None
+    try:
+        report = run_cell(cell, options, interrupted)
+    finally:
+        if viewer is not None:
+            viewer.close()
     _summary(report)
     return 0 if report.get("ended_by") == "task done" else 1
+
+
+def _start_viewer(cell: CellFile, port: int) -> Any:
+    """The viewer as one more peer of the cell's mesh, up before the first device starts and
+    kept through every phase."""
+    from cellctl.cell.config import DEVICE_ORDER
+    from cellctl.view import mesh_peer, start_viewer
+
+    viewer = start_viewer(
+        mesh_peer(cell.bus.host, cell.bus.port, len(DEVICE_ORDER) + 1),
+        cell.name,
+        port=port,
+        robot=str(cell.tables["robot"].get("robot", "crs-a255")),
+        X_BW=cell.X_BW,
+        X_BS=cell.X_BS,
+        task=cell.task,
+    )
+    logging.getLogger("cellctl").info("viewer at %s", viewer.url)
+    return viewer
 
 
 def _summary(report: dict[str, Any]) -> None:
