@@ -65,7 +65,7 @@ def test_the_papers_ordering_holds_with_an_ideal_amplifier_except_pd_against_bot
 def test_the_bench_amplifier_spoils_the_hand_dither_at_100_hz(
     tables: dict[str, dict[str, float]],
 ) -> None:
-    # 100 Hz through the 120 Hz Butterworth is 0.83 × 1.5 N·m: short of the breakaway
+    # 100 Hz through the 120 Hz Butterworth is 0.82 × 1.5 N·m: short of the breakaway
     assert tables["bench"]["PD + dither"] > 2.0 * tables["ideal"]["PD + dither"]
     assert tables["bench"]["PD + compensator"] < tables["bench"]["PD"] / 3.0
 

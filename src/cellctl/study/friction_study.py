@@ -201,10 +201,11 @@ class StudyOptions:
     both_frequencies: int = 13
     best_cells: int = 3
     rounds: int = 2
+    phases: tuple[float, ...] = TUNING_PHASES  # [rad] dither phases each setting is scored on
 
     @classmethod
     def quick(cls) -> StudyOptions:
-        return cls(7, 9, 5, 5, 1, 1)
+        return cls(7, 9, 5, 5, 1, 1, (0.0, math.pi))
 
 
 def run_study(
@@ -246,11 +247,11 @@ def run_study(
     grid = DitherGrid.for_rig(rig, n_amplitudes=opts.n_amplitudes, n_frequencies=opts.n_frequencies)
     A, F = np.meshgrid(grid.amplitudes, grid.frequencies_hz, indexing="ij")
     shape = A.shape
-    n_map = 2 * A.size * len(TUNING_PHASES)
+    n_map = 2 * A.size * len(opts.phases)
     with tqdm(total=n_map, desc=f"dither map {rig.name}", disable=not progress, leave=False) as bar:
-        map_pct = evaluate_dithers(rig, A.ravel(), F.ravel(), progress=bar.update)
+        map_pct = evaluate_dithers(rig, A.ravel(), F.ravel(), opts.phases, progress=bar.update)
         map_pct = map_pct.mean(axis=1).reshape(shape)
-        map_ideal = evaluate_dithers(ideal, A.ravel(), F.ravel(), progress=bar.update)
+        map_ideal = evaluate_dithers(ideal, A.ravel(), F.ravel(), opts.phases, progress=bar.update)
         map_ideal = map_ideal.mean(axis=1).reshape(shape)
     lap("map")
 
@@ -268,6 +269,7 @@ def run_study(
         rig,
         grid=grid,
         coarse_pct=map_pct,
+        phases=opts.phases,
         best_cells=opts.best_cells,
         rounds=opts.rounds,
         progress=progress,
@@ -284,6 +286,7 @@ def run_study(
         ),
         best_cells=opts.best_cells,
         rounds=opts.rounds,
+        phases=opts.phases,
         compensator=compensator,
         progress=progress,
     )
@@ -320,13 +323,13 @@ def run_study(
             "ideal_amplifier_error_pct": map_ideal.tolist(),
             "amplifier_gain": rig.amplifier.response(grid.frequencies_hz).tolist(),
             "nyquist_hz": 0.5 / rig.dt,
-            "phases": list(TUNING_PHASES),
+            "phases": list(opts.phases),
             "effective": _effective_band(grid, map_pct, map_ideal, rig),
         },
         "identification": ident_report,
         "tuner": {
             "method": f"coarse grid (the map, {opts.n_amplitudes} × {opts.n_frequencies}) over "
-            f"{len(TUNING_PHASES)} dither phases, then 5 × 5 refinement around the "
+            f"{len(opts.phases)} dither phases (k·π/4), then 5 × 5 refinement around the "
             f"{opts.best_cells} best cells, then {opts.rounds - 1} more round(s) around the best "
             "with half the span",
             "choice": tuning.choice._asdict(),

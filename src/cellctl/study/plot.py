@@ -39,7 +39,16 @@ def plot_study(result: StudyResult, path: str | Path) -> Path:
         f"hand dither {a:.3g} N·m at {f:g} Hz",
         fontsize=9,
     )
-    ax_step.legend(fontsize=8, loc="lower right")
+    ax_step.legend(fontsize=7, loc="center right", framealpha=0.9)
+    # The steady state at the scale of the error: the last half second, |q_ref − q| in %.
+    inset = ax_step.inset_axes((0.40, 0.07, 0.57, 0.28))
+    tail = r.t >= r.t[-1] / 2.0
+    for i, color in enumerate(COLORS):
+        err = 100.0 * np.abs(rig.step - r.q[tail, i]) / abs(rig.step)
+        inset.plot(r.t[tail], np.maximum(err, 1e-5), color=color, lw=0.9)
+    inset.set_yscale("log")
+    inset.set_title("|error| [% of the step], second half", fontsize=7)
+    inset.tick_params(labelsize=7)
 
     tables = rep["tables"]
     series = [

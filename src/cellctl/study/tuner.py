@@ -25,7 +25,7 @@ from cellctl.geometry import Array
 from cellctl.study.bench import step_responses
 from cellctl.study.rigs import Rig
 
-TUNING_PHASES = (0.0, 0.5 * math.pi, math.pi, 1.5 * math.pi)  # [rad]
+TUNING_PHASES = tuple(k * math.pi / 4.0 for k in range(8))  # [rad]
 HELD_OUT_PHASES = tuple(math.pi / 8.0 + k * math.pi / 4.0 for k in range(8))  # [rad]
 MAX_BATCH = 2048  # settings per simulation batch (memory: the trace is float32 N × B)
 
