@@ -124,7 +124,8 @@ def crs_waist_rig() -> Rig:
         effects=friction,
     )
     viscous = [e for e in friction if isinstance(e, Viscous)]
-    fs = float(truth.breakaway(0.0, 1.0))
+    fs = float(truth.breakaway(0.0, 1.0))  # [N·m] static
+    kinetic = float(truth.at_rest_friction(0.0, 1.0))  # [N·m] once slipping, v → 0⁺
     return Rig(
         name="crs-waist",
         truth=truth,
@@ -133,10 +134,10 @@ def crs_waist_rig() -> Rig:
         kp=float(gains.kp[0]),
         kd=float(gains.kd[0]),
         hand_dither=(fs, 100.0),
-        # Deliberately off like the bench's: static 80 %, kinetic 125 %, a Stribeck dip the
-        # Coulomb truth does not have, half the viscous friction.
+        # Deliberately off like the bench's: static 80 %, kinetic 125 % (a curve that rises with
+        # speed where the Coulomb truth is flat), half the viscous friction.
         hand_compensator=ModelCompensator.coulomb_stribeck(
-            fc=1.25 * 0.45,
+            fc=1.25 * kinetic,
             fs=0.8 * fs,
             vs=0.05,
             delta=2.0,
