@@ -20,6 +20,7 @@ rejected by the bus layer and never reach the core.
 from __future__ import annotations
 
 import logging
+import math
 import threading
 from collections import deque
 from collections.abc import Mapping
@@ -145,6 +146,7 @@ class RobotDevice:
             f"{c.tracker}/{POSE}", period, n_periods=c.stale_periods, latency=c.tracker_latency_s
         )
         self.late_ticks = 0
+        self._late_since: float | None = None  # [s] tick time the ticks began running late
         self._events: deque[str] = deque()  # stop reasons from bus threads
         self._commands: deque[str] = deque()
         self._lock = threading.Lock()
@@ -210,18 +212,40 @@ class RobotDevice:
             core.stop(self._events.popleft())
         while self._commands:
             self._command(self._commands.popleft())
-        # A tick run late, catching up after this process itself was held off the CPU, cannot
-        # judge the tracker: the samples that came meanwhile wait behind it on the GIL, their
-        # arrival stamped late. Freshness is judged on ticks run on time.
-        if core.mode == "running" and clock.now() - t < ON_TIME_S:
-            health = self._watchdog.check(t)
-            if health.stale:
-                core.stop(f"tracker stale: {health.reason}")
+        if core.mode == "running":
+            stale = self._tracker_stale(t)
+            if stale:
+                core.stop(f"tracker stale: {stale}")
         tick = core.tick(t)
         self._ticks += 1
         if self._ticks % self._publish_every == 0:
             self._publish(tick)
         self._publish_mode(t)
+
+    def _tracker_stale(self, t: float) -> str:
+        """Why the tracker stream is stale at tick time t ("" if it is not).
+
+        A tick run late, catching up after this process itself was held off the CPU, cannot
+        judge the tracker at its own time: the samples that came meanwhile wait behind it on the
+        GIL, their arrival stamped late. It is judged on ticks run on time; and if the ticks
+        have been late for longer than the stale limit, on the wall clock against the newest
+        sample that has arrived at all, fed or still queued — a starved robot still stops on
+        a tracker that has really gone quiet."""
+        now = clock.now()
+        if now - t < ON_TIME_S:
+            self._late_since = None
+            health = self._watchdog.check(t)
+            return health.reason if health.stale else ""
+        if self._late_since is None:
+            self._late_since = t
+        if t - self._late_since <= self._watchdog.limit:
+            return ""
+        health = self._watchdog.check(now)
+        queued = now - self._samples[-1][0] if self._samples else math.inf
+        age = min(health.arrival_age, queued)
+        if age > self._watchdog.limit:
+            return f"no sample arrived for {1e3 * age:.1f} ms (judged late, on the wall clock)"
+        return ""
 
     def _command(self, action: str) -> None:
         if action == "start":
