@@ -1,6 +1,6 @@
 """Run one device as its own process:
 
-    python -m cellctl.devices robot|plotter|tracker --cell NAME --config JSON \
+    python -m cellctl.devices robot|plotter|tracker|dc-motor --cell NAME --config JSON \
         [--listen EP]... [--connect EP]... [--mode peer|client] [--duration S]
 
 The cell daemon starts each device this way; the JSON is the device's table of the cell file.
@@ -39,7 +39,14 @@ def _tracker(data: Mapping[str, Any]) -> Device:
     return TrackerDevice(TrackerDeviceConfig.from_mapping(data, "tracker"))
 
 
+def _dc_motor(data: Mapping[str, Any]) -> Device:
+    from cellctl.devices.dc_motor import DcMotorDevice, DcMotorDeviceConfig
+
+    return DcMotorDevice(DcMotorDeviceConfig.from_mapping(data, "dc-motor"))
+
+
 KINDS: dict[str, Callable[[Mapping[str, Any]], Device]] = {
+    "dc-motor": _dc_motor,
     "robot": _robot,
     "plotter": _plotter,
     "tracker": _tracker,

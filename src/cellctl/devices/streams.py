@@ -30,6 +30,7 @@ MODE = "mode"  # robot: running / stopping / holding / done, with the reason
 STATUS = "status"  # every device: alive and its loop rate, 1 Hz
 ESTOP = "estop"  # anyone: stop the robot now
 COMMAND = "command"  # operator: start, pause, resume, stop
+SETPOINT = "setpoint"  # anyone: a joint target for a single-axis device (JointState q)
 
 STREAM_KINDS: dict[str, type[Message]] = {
     POSE: PoseSample,
@@ -41,6 +42,7 @@ STREAM_KINDS: dict[str, type[Message]] = {
     STATUS: Status,
     ESTOP: EStop,
     COMMAND: Command,
+    SETPOINT: JointState,
 }
 
 
