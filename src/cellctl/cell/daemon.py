@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 import logging
+import signal
 import subprocess
 import sys
 import threading
@@ -71,13 +72,14 @@ class DeviceProcess:
         return self.process.poll() is None
 
     def log_tail(self, lines: int = 12) -> str:
-        self._log.flush()
+        if not self._log.closed:
+            self._log.flush()
         text = self.log_path.read_text(errors="replace").splitlines()
         return "\n".join(text[-lines:])
 
     def stop(self) -> int:
         if self.alive():
-            self.process.send_signal(2)  # SIGINT: the device reaches a safe state, then exits
+            self.process.send_signal(signal.SIGINT)  # the device reaches a safe state, then exits
             try:
                 self.process.wait(EXIT_TIMEOUT)
             except subprocess.TimeoutExpired:
@@ -198,7 +200,7 @@ def run_phase(
                 interrupted=interrupted,
                 faults=faults,
             )
-            _wait(lambda: False, HOLD_RECORD_S)
+            time.sleep(HOLD_RECORD_S)
         finally:
             codes = {kind: p.stop() for kind, p in reversed(processes.items())}
             recorder.close()
