@@ -12,6 +12,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from cellctl.bus import (
+    Command,
     EStop,
     JointState,
     Message,
@@ -194,3 +195,10 @@ def test_quaternion_tolerance_admits_float32_rounding() -> None:
 def test_oversized_payload_is_refused_before_parsing() -> None:
     with pytest.raises(MessageError, match=r"pose.<payload>: is \d+ bytes, more than"):
         decode(PoseSample, b" " * (MAX_PAYLOAD_BYTES + 1), key=KEY)
+
+
+def test_a_speed_command_carries_a_rate_within_its_range() -> None:
+    assert Command(stamp=0.0, action="speed", value=0.5).value == 0.5
+    with pytest.raises(MessageError, match="speed must be within"):
+        Command(stamp=0.0, action="speed", value=1.5)
+    assert Command(stamp=0.0, action="stop").value == 1.0  # unused by the other actions

@@ -107,3 +107,24 @@ def test_a_target_out_of_reach_stops_the_arm(arm: Arm, cell: CellFile) -> None:
     bench.run(1.0)
     assert bench.core.mode == "holding"
     assert bench.core.reason.startswith("cannot follow the task")
+
+
+def test_the_speed_slider_slows_the_task_clock_and_the_pen_stays_on_the_path(
+    arm: Arm, cell: CellFile
+) -> None:
+    bench = Bench(arm, cell)
+    bench.core.start()
+    bench.run(20.0, until=lambda c: c.task_time(c.t) > 2.0)
+    bench.core.set_speed(0.5)
+    slowed_at, tau0 = bench.t, bench.core.task_time(bench.t)
+    bench.run(2.0)
+    # After the 0.3 s ramp the clock runs at half rate: 2 s of cell time, about 1.08 s of task.
+    ramp = bench.core.approach.ramp_s
+    expected = ramp * (1.0 + 0.5) / 2 + 0.5 * (2.0 - ramp)
+    assert bench.core.task_time(bench.t) - tau0 == pytest.approx(expected, abs=0.01)
+    bench.core.set_speed(1.0)
+    bench.run(20.0, until=lambda c: c.mode == "done")
+    assert bench.core.mode == "done"
+    after = np.array([e for t, _, e in bench.errors if t > slowed_at])
+    assert float(np.sqrt(np.mean(after**2))) < 0.3
+    assert float(after.max()) < 1.0

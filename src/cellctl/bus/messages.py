@@ -276,19 +276,27 @@ class RobotMode(Message, kind="robot_mode"):
             )
 
 
-COMMANDS = ("start", "pause", "resume", "stop")
+COMMANDS = ("start", "pause", "resume", "stop", "speed")
+SPEED_RANGE = (0.05, 1.0)  # the task clock's rate a `speed` command may set
 
 
 @dataclass(frozen=True)
 class Command(Message, kind="command"):
     """An operator's request to the robot: start the task, pause (a controlled stop, holding),
-    resume (re-approach the task where it paused), or stop (end the run, at rest)."""
+    resume (re-approach the task where it paused), stop (end the run, at rest), or speed (run
+    the task's clock at `value` × its timing, within SPEED_RANGE: slower is always feasible)."""
 
     action: str
     source: str = ""  # who asked (the daemon, a viewer, a test)
+    value: float = 1.0  # speed: the task clock's rate [-]; unused by the other actions
 
     def _check(self) -> None:
         if self.action not in COMMANDS:
             raise MessageError(
                 self.kind, "action", f"is not one of {', '.join(COMMANDS)}", value=self.action
+            )
+        low, high = SPEED_RANGE
+        if self.action == "speed" and not low <= self.value <= high:
+            raise MessageError(
+                self.kind, "value", f"speed must be within {low:g}..{high:g}", value=self.value
             )

@@ -148,7 +148,7 @@ class RobotDevice:
         self.late_ticks = 0
         self._late_since: float | None = None  # [s] tick time the ticks began running late
         self._events: deque[str] = deque()  # stop reasons from bus threads
-        self._commands: deque[str] = deque()
+        self._commands: deque[Command] = deque()
         self._lock = threading.Lock()
         self._t = 0.0
         self._ticks = 0
@@ -181,7 +181,7 @@ class RobotDevice:
         self._events.append(f"e-stop: {message.reason}")
 
     def _on_command(self, message: Command) -> None:
-        self._commands.append(message.action)
+        self._commands.append(message)
 
     def _on_device(self, event: DeviceEvent) -> None:
         if event.device not in self.config.depends_on:
@@ -247,8 +247,11 @@ class RobotDevice:
             return f"no sample arrived for {1e3 * age:.1f} ms (judged late, on the wall clock)"
         return ""
 
-    def _command(self, action: str) -> None:
-        if action == "start":
+    def _command(self, command: Command) -> None:
+        action = command.action
+        if action == "speed":
+            self.core.set_speed(command.value)
+        elif action == "start":
             self.core.start()
         elif action == "pause":
             self.core.pause()

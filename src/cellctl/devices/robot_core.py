@@ -120,7 +120,9 @@ class RobotCore:
         )
         self._approach_pen_down = False  # approaching a pen-down point: travel lifted
         self._descent_start: float | None = None  # [s] when the descent onto it began
-        self._ramp_s = 0.0  # [s] of the task clock's ramp-up at the current (re)start
+        self._ramp_s = 0.0  # [s] of the task clock's ramp at the current (re)start
+        self._rate_from = 0.0  # the task clock's rate the ramp starts from
+        self.speed = 1.0  # the task clock's rate: the operator's speed, 1 = the task's timing
         self._approach_since = 0.0
         self._settled = 0
         self._stop_requested: str | None = None
@@ -177,10 +179,31 @@ class RobotCore:
         if self._task_start is None:
             return self._task_from
         elapsed, ramp = max(t - self._task_start, 0.0), self._ramp_s
+        r0, r1 = self._rate_from, self.speed
         if ramp > 0.0:
-            x = min(elapsed / ramp, 1.0)  # ∫ smoothstep = ramp·(x³ − x⁴/2), then rate 1
-            elapsed = ramp * (x**3 - 0.5 * x**4) + max(elapsed - ramp, 0.0)
+            # the rate goes r0 → r1 on a smoothstep: ∫ = ramp·(r0·x + (r1 − r0)·(x³ − x⁴/2))
+            x = min(elapsed / ramp, 1.0)
+            run = ramp * (r0 * x + (r1 - r0) * (x**3 - 0.5 * x**4))
+            elapsed = run + r1 * max(elapsed - ramp, 0.0)
+        else:
+            elapsed *= r1
         return min(self._task_from + elapsed, self.task.duration)
+
+    def set_speed(self, rate: float) -> None:
+        """Run the task clock at `rate` × the task's own timing from now on (the operator's
+        speed slider), ramping onto it over `ramp_s`: the path is the same, only slower."""
+        if self._task_start is not None:  # re-anchor the running clock where it is now
+            self._task_from = self.task_time(self.t)
+            self._rate_from = self._rate_now(self.t)
+            self._task_start, self._ramp_s = self.t, self.approach.ramp_s
+        self.speed = float(rate)
+
+    def _rate_now(self, t: float) -> float:
+        if self._task_start is None:
+            return 0.0
+        ramp = self._ramp_s
+        x = min(max(t - self._task_start, 0.0) / ramp, 1.0) if ramp > 0.0 else 1.0
+        return self._rate_from + (self.speed - self._rate_from) * x * x * (3.0 - 2.0 * x)
 
     def _lift(self, t: float) -> float:
         """[m] above the task point while approaching a pen-down point (a resume mid-stroke):
@@ -275,6 +298,7 @@ class RobotCore:
     def _start_clock(self, now: float) -> None:
         moving = float(np.linalg.norm(self.task.at(self._task_from).v_P)) > 1e-9
         self._ramp_s = self.approach.ramp_s if moving else 0.0
+        self._rate_from = 0.0 if moving else self.speed
         self._task_start = now
         logger.info(
             "at the task (τ = %.2f s) after %.2f s: drawing",

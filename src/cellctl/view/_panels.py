@@ -10,6 +10,7 @@ import numpy as np
 import viser
 import viser.uplot
 
+from cellctl.bus.messages import SPEED_RANGE
 from cellctl.view._picture import DeviceRow, Picture
 from cellctl.view._scene import CellScene
 
@@ -58,6 +59,7 @@ class Panels:
         title: str,
         on_estop: Callable[[str], None] | None = None,
         on_command: Callable[[str, str], None] | None = None,
+        on_speed: Callable[[float, str], None] | None = None,
         duration: float | None = None,
     ) -> None:
         gui = server.gui
@@ -98,9 +100,17 @@ class Panels:
                     button = gui.add_button(action.capitalize())
                     button.on_click(_command(on_command, action))
                     self.buttons[action] = button
+                self.task_speed: Any = None
+                if on_speed is not None:
+                    low, high = SPEED_RANGE
+                    self.task_speed = gui.add_slider(
+                        "task speed", min=low, max=high, step=0.05, initial_value=high
+                    )
+                    slider = self.task_speed
+                    slider.on_update(lambda e: on_speed(float(slider.value), f"viewer ({_who(e)})"))
                 gui.add_markdown(
-                    "*Task choice, SVG upload, palette motion and speed: not yet (the robot "
-                    "takes its task when it starts).*"
+                    "*Task choice, SVG upload and palette motion: not yet (the robot and the "
+                    "plotter take their task and program when they start).*"
                 )
         if duration is not None:
             with tabs.add_tab("Replay"):

@@ -192,6 +192,10 @@ class _Controls:
         logger.info("command %s from %s", action, source)
         self.commands.put(Command(stamp=clock.now(), action=action, source=source))
 
+    def speed(self, value: float, source: str) -> None:
+        logger.info("task speed %.2f from %s", value, source)
+        self.commands.put(Command(stamp=clock.now(), action="speed", source=source, value=value))
+
 
 def start_viewer(
     bus: BusConfig | Bus,
@@ -234,6 +238,7 @@ def start_viewer(
             title=f"cell {cell} — live",
             on_estop=controls.estop,
             on_command=controls.command,
+            on_speed=controls.speed,
         )
     except BaseException:
         for close in closers:
