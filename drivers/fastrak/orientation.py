@@ -18,6 +18,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
+from cellctl import geometry
 from cellctl.geometry import Array, rot_x, rot_y, rot_z
 
 # Below this |cos(elevation)| the azimuth and roll are not separable (gimbal lock).
@@ -57,23 +58,4 @@ def euler_from_rotation(R_SR: ArrayLike) -> EulerAngles:
 
 def quaternion_from_rotation(R_AB: ArrayLike) -> Array:
     """Unit quaternion (4,) in x, y, z, w order of a rotation matrix (3, 3), with w ≥ 0."""
-    R = np.asarray(R_AB, dtype=float)
-    trace = float(np.trace(R))
-    # Shepperd's method: divide by the largest of the four candidate magnitudes.
-    if trace > max(R[0, 0], R[1, 1], R[2, 2]):
-        s = 2.0 * math.sqrt(1.0 + trace)
-        q = [(R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s, s / 4]
-    elif R[0, 0] >= R[1, 1] and R[0, 0] >= R[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
-        q = [s / 4, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s, (R[2, 1] - R[1, 2]) / s]
-    elif R[1, 1] >= R[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
-        q = [(R[0, 1] + R[1, 0]) / s, s / 4, (R[1, 2] + R[2, 1]) / s, (R[0, 2] - R[2, 0]) / s]
-    else:
-        s = 2.0 * math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
-        q = [(R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, s / 4, (R[1, 0] - R[0, 1]) / s]
-    quat = np.array(q)
-    quat /= np.linalg.norm(quat)
-    if quat[3] < 0.0:
-        quat = -quat
-    return quat
+    return np.array(geometry.quaternion_from_rotation(R_AB))
