@@ -9,7 +9,6 @@ from __future__ import annotations
 import itertools
 import logging
 import signal
-import socket
 import statistics
 import subprocess
 import sys
@@ -18,6 +17,7 @@ import time
 from collections.abc import Iterator
 
 import pytest
+from tests.ports import listening_bus
 
 from cellctl.bus import (
     Bus,
@@ -40,25 +40,11 @@ START_TIMEOUT = 10.0  # [s] for a device process to come up
 SOURCE = "cellctl.bus.examples.pose_source"
 
 
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
-        probe.bind(("127.0.0.1", 0))
-        return int(probe.getsockname()[1])
-
-
 @pytest.fixture
 def hub() -> Iterator[tuple[Bus, int]]:
-    """The test's own session, listening on a free loopback port (retried if one is taken)."""
-    for _attempt in range(5):
-        port = free_port()
-        try:
-            bus = Bus(BusConfig.listener(port))
-        except BusError:
-            continue
-        with bus:
-            yield bus, port
-        return
-    pytest.fail("no free loopback port after 5 attempts")
+    """The test's own session, listening on a free loopback port."""
+    with listening_bus() as hub:
+        yield hub
 
 
 @pytest.fixture

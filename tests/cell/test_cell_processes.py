@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from tests.cell.ports import free_port_block
+from tests.ports import free_port_block
 
 from cellctl.bus import clock
 from cellctl.bus.keys import key

@@ -10,7 +10,7 @@ import subprocess
 import sys
 import time
 
-from tests.cell.ports import free_port_block
+from tests.ports import free_port_block
 
 from cellctl.bus import Bus, BusConfig, JointState
 from cellctl.bus.keys import key

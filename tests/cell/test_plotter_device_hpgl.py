@@ -11,7 +11,7 @@ import sys
 import time
 
 import numpy as np
-from tests.cell.ports import free_port_block
+from tests.ports import free_port_block
 
 from cellctl.bus import Bus, BusConfig
 from cellctl.devices.plotter import motion_from_mapping

@@ -12,7 +12,7 @@ import sys
 import time
 
 import numpy as np
-from tests.cell.ports import free_port_block
+from tests.ports import free_port_block
 
 from cellctl.bus import Bus, BusConfig, PoseSample
 from cellctl.devices.streams import pose_matrix

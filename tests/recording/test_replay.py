@@ -5,7 +5,6 @@ their timing, optionally restamped; SIGINT stops it cleanly."""
 from __future__ import annotations
 
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -14,8 +13,9 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from tests.ports import listening_bus
 
-from cellctl.bus import Bus, BusConfig, BusError, JointState, Message, PoseSample, Status, now
+from cellctl.bus import Bus, JointState, Message, PoseSample, Status, now
 from cellctl.cli.replay import ReplayConfig
 from cellctl.errors import ConfigError
 from cellctl.recording import RecordingWriter
@@ -27,25 +27,11 @@ JOINTS = f"cellctl/{CELL}/robot/joints"
 T0 = 100.0  # [s] the recording's first stamp
 
 
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
-        probe.bind(("127.0.0.1", 0))
-        return int(probe.getsockname()[1])
-
-
 @pytest.fixture
 def hub() -> Iterator[tuple[Bus, int]]:
-    """The test's own session, listening on a free loopback port (retried if one is taken)."""
-    for _attempt in range(5):
-        port = free_port()
-        try:
-            bus = Bus(BusConfig.listener(port))
-        except BusError:
-            continue
-        with bus:
-            yield bus, port
-        return
-    pytest.fail("no free loopback port after 5 attempts")
+    """The test's own session, listening on a free loopback port."""
+    with listening_bus() as hub:
+        yield hub
 
 
 def pose(stamp: float, x: float) -> PoseSample:

@@ -32,7 +32,7 @@ from selenium.webdriver.common.by import By
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
-from tests.cell.ports import free_port_block  # noqa: E402
+from tests.ports import free_port_block  # noqa: E402
 from tests.view import browser  # noqa: E402
 
 from cellctl.view import start_viewer  # noqa: E402

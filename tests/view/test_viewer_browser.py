@@ -16,7 +16,7 @@ import pytest
 from selenium.webdriver.common.action_chains import ActionChains
 from selenium.webdriver.common.by import By
 from selenium.webdriver.remote.webdriver import WebDriver
-from tests.cell.ports import free_port_block
+from tests.ports import free_port_block
 from tests.view import browser, fake_cell
 from tests.view.browser import arm_mask, arm_pixels, canvas_rgb, page_text, wait_for
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from tests.cell.ports import free_port_block
+from tests.ports import free_port_block
 from tests.view import fake_cell
 
 from cellctl.bus.config import BusConfig

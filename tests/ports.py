@@ -1,8 +1,12 @@
-"""Free loopback ports for tests that start a cell's processes."""
+"""Free loopback ports, and a listening bus session, for tests that start real processes."""
 
 from __future__ import annotations
 
 import socket
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+from cellctl.bus import Bus, BusConfig, BusError
 
 
 def free_port_block(n: int = 4) -> int:
@@ -26,3 +30,18 @@ def free_port_block(n: int = 4) -> int:
             for t in sockets:
                 t.close()
     raise RuntimeError("no block of free ports")
+
+
+@contextmanager
+def listening_bus(attempts: int = 5) -> Iterator[tuple[Bus, int]]:
+    """The test's own session, listening on a free loopback port (retried if one is taken)."""
+    for _attempt in range(attempts):
+        port = free_port_block(1)
+        try:
+            bus = Bus(BusConfig.listener(port))
+        except BusError:
+            continue
+        with bus:
+            yield bus, port
+        return
+    raise RuntimeError(f"no free loopback port after {attempts} attempts")
