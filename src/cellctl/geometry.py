@@ -133,3 +133,22 @@ def rotation_from_quaternion(q: ArrayLike) -> Array:
             [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
         ]
     )
+
+
+def interpolate_pose(t: float, t0: float, X0: ArrayLike, t1: float, X1: ArrayLike) -> Array:
+    """X(t) between two stamped poses (4, 4): linear in position, geodesic in rotation; held
+    at the ends outside [t0, t1]."""
+    A, B = np.asarray(X0, dtype=float), np.asarray(X1, dtype=float)
+    s = 0.0 if t1 <= t0 else min(max((t - t0) / (t1 - t0), 0.0), 1.0)
+    R0 = A[:3, :3]
+    R = R0 @ so3_exp(s * so3_log(R0.T @ B[:3, :3]))
+    return transform(R, A[:3, 3] + s * (B[:3, 3] - A[:3, 3]))
+
+
+def points_in_frames(p_A: ArrayLike, X_AF: ArrayLike) -> Array:
+    """Points (N, 3) given in A, each expressed in its own frame F: X_AF (N, 4, 4) → p_F (N, 3)."""
+    X = np.asarray(X_AF, dtype=float)
+    p = np.asarray(p_A, dtype=float)
+    if len(p) == 0:
+        return np.empty((0, 3))
+    return np.asarray(np.einsum("nji,nj->ni", X[:, :3, :3], p - X[:, :3, 3]))

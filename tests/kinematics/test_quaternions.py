@@ -30,3 +30,20 @@ def test_round_trip_and_pinocchio_agree(R: np.ndarray) -> None:
     ref = ref if ref[3] >= 0 else -ref
     if abs(q[3]) > 1e-6:  # at exactly w = 0 both signs are the same rotation
         np.testing.assert_allclose(q, ref, atol=1e-13)
+
+
+def test_interpolate_pose_is_geodesic_and_points_in_frames_inverts_each_frame() -> None:
+    from cellctl.geometry import interpolate_pose, inverse, points_in_frames, transform
+
+    X0 = transform(so3_exp([0.1, -0.2, 0.3]), [0.1, 0.2, 0.3])
+    X1 = transform(so3_exp([0.4, 0.1, -0.2]), [0.3, 0.0, 0.1])
+    mid = interpolate_pose(0.5, 0.0, X0, 1.0, X1)
+    np.testing.assert_allclose(mid[:3, 3], [0.2, 0.1, 0.2])
+    # half the relative rotation from X0, and the other half on to X1
+    half = X0[:3, :3].T @ mid[:3, :3]
+    np.testing.assert_allclose(half @ half, X0[:3, :3].T @ X1[:3, :3], atol=1e-12)
+    np.testing.assert_allclose(interpolate_pose(2.0, 0.0, X0, 1.0, X1), X1, atol=1e-12)  # held
+    p = np.array([[0.5, 0.1, 0.0], [0.0, -0.3, 0.2]])
+    frames = np.stack([X0, X1])
+    expected = [(inverse(X) @ np.r_[q, 1.0])[:3] for X, q in zip(frames, p, strict=True)]
+    np.testing.assert_allclose(points_in_frames(p, frames), expected, atol=1e-15)

@@ -19,8 +19,7 @@ import numpy as np
 
 from cellctl.bus.messages import JointState, PoseSample, RobotMode, Status, TaskPoint
 from cellctl.devices.streams import JOINTS, MODE, PALETTE, STATUS, TASK, pose_matrix
-from cellctl.devices.tracker import interpolate_pose
-from cellctl.geometry import Array, inverse
+from cellctl.geometry import Array, interpolate_pose, points_in_frames
 from cellctl.recording import read_bus_messages
 from cellctl.robots import Arm
 
@@ -80,8 +79,7 @@ def tip_trace(arm: Arm, record: RunRecord, X_BW: Array) -> TipTrace:
     if not keep:
         return TipTrace(np.empty(0), np.empty((0, 3)), np.empty((0, 3)))
     q = np.array([record.joints[s].q for s in keep])
-    tips_B = arm.fk(q)[:, :3, 3]
-    tip_P = np.array([(inverse(X) @ np.r_[p, 1.0])[:3] for X, p in zip(X_BP, tips_B, strict=True)])
+    tip_P = points_in_frames(arm.fk(q)[:, :3, 3], np.array(X_BP))
     reference = np.array([record.task[s].p_P for s in keep])
     return TipTrace(np.array(keep), tip_P, reference)
 

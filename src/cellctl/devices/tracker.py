@@ -30,7 +30,7 @@ from cellctl.devices.config import frame_from_mapping, known_fields
 from cellctl.devices.drivers import load_driver
 from cellctl.devices.streams import PALETTE, POSE, pose_matrix, pose_message
 from cellctl.errors import ConfigError
-from cellctl.geometry import Array, inverse, so3_exp, so3_log, transform
+from cellctl.geometry import Array, interpolate_pose, inverse
 from cellctl.sensors.tracker import SimulatedTracker, TrackerSample, TrackerSpec
 
 logger = logging.getLogger("cellctl.devices.tracker")
@@ -92,14 +92,6 @@ def sensor_model(config: TrackerDeviceConfig, where: str = "tracker") -> SensorM
         except TypeError as error:
             raise ConfigError(f"{where}.spec: {error}") from None
     return SimulatedTracker(tracker_spec(config, where))
-
-
-def interpolate_pose(t: float, t0: float, X0: Array, t1: float, X1: Array) -> Array:
-    """X(t) between two stamped poses: linear in position, geodesic in rotation."""
-    s = 0.0 if t1 <= t0 else (t - t0) / (t1 - t0)
-    R0 = X0[:3, :3]
-    dR = so3_exp(s * so3_log(R0.T @ X1[:3, :3]))
-    return transform(R0 @ dR, X0[:3, 3] + s * (X1[:3, 3] - X0[:3, 3]))
 
 
 class FastrakSource:

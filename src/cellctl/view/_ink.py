@@ -14,18 +14,10 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from cellctl.geometry import Array, so3_exp, so3_log, transform
+from cellctl.geometry import Array, interpolate_pose, points_in_frames
 from cellctl.robots import Arm
 
 GAP_S = 0.05  # [s] pen-down samples further apart than this are not joined by ink
-
-
-def interpolate_pose(t: float, t0: float, X0: Array, t1: float, X1: Array) -> Array:
-    """X(t) between two stamped poses (4, 4): linear in position, geodesic in rotation."""
-    s = 0.0 if t1 <= t0 else min(max((t - t0) / (t1 - t0), 0.0), 1.0)
-    R0 = X0[:3, :3]
-    R = R0 @ so3_exp(s * so3_log(R0.T @ X1[:3, :3]))
-    return transform(R, X0[:3, 3] + s * (X1[:3, 3] - X0[:3, 3]))
 
 
 def pose_at(t: float, stamps: Sequence[float], poses: Sequence[Array]) -> Array | None:
@@ -44,9 +36,7 @@ def tips_in_palette(arm: Arm, q: Array, X_BP: Array) -> Array:
     """p_P (N, 3) [m] of the tool point for joints q (N, 5) and palette poses X_BP (N, 4, 4)."""
     if len(q) == 0:
         return np.empty((0, 3))
-    p_B = arm.fk(np.asarray(q, dtype=float))[:, :3, 3]
-    R = X_BP[:, :3, :3]
-    return np.asarray(np.einsum("nji,nj->ni", R, p_B - X_BP[:, :3, 3]))
+    return points_in_frames(arm.fk(np.asarray(q, dtype=float))[:, :3, 3], X_BP)
 
 
 class InkTrace:
