@@ -100,8 +100,7 @@ class CellFile:
         table = dict(self.tables.get(kind, {}))
         if kind == "robot":
             table.update(task=str(self.task), X_RP=frame_to_list(self.X_RP))
-            table.setdefault("use_correction", use_correction)
-            table["use_correction"] = use_correction and table["use_correction"]
+            table["use_correction"] = use_correction and table.get("use_correction", True)
             if self.calibration is not None:
                 table["calibration"] = str(self.calibration)
             elif "X_BS" not in table:

@@ -108,7 +108,8 @@ class PlotterDevice:
         self._publish_every = max(1, round(config.rate_hz / config.publish_hz))
         self._publisher: Publisher[PoseSample] | None = None
         self._t0 = 0.0
-        self._steps = 0
+        self._steps = 0  # plant steps taken (simulated)
+        self._commanded = 0  # moves sent (a real plotter)
 
     def attach(self, bus: Bus, cell: str, now: float) -> None:
         self._publisher = bus.publisher(key(cell, self.name, PALETTE), PoseSample)
@@ -139,9 +140,9 @@ class PlotterDevice:
         """Send the program's next point to the real plotter, when its period has come."""
         step = self.config.rate_hz / self.config.command_hz
         k = int((now - self._t0) / self.period / step)
-        if k <= self._steps:
+        if k <= self._commanded:
             return
-        self._steps = k
+        self._commanded = k
         p = self.motion.X_WP(k * step * self.period)[:3, 3]
         x0, y0 = self.config.origin_mm
         self._plotter.move_to(1e-3 * x0 + float(p[0]), 1e-3 * y0 + float(p[1]))
