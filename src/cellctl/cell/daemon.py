@@ -122,7 +122,6 @@ class _RobotWatch:
 
     def __init__(self) -> None:
         self.mode: RobotMode | None = None
-        self.last_task: TaskPoint | None = None
         self.pen_down_seconds = 0.0
         self._last_pen: float | None = None
         self.changed = threading.Event()
@@ -140,7 +139,6 @@ class _RobotWatch:
         if message.pen_down and self._last_pen is not None:
             self.pen_down_seconds += message.stamp - self._last_pen
         self._last_pen = message.stamp if message.pen_down else None
-        self.last_task = message
 
 
 def _wait(predicate: Callable[[], bool], timeout: float, poll: float = 0.02) -> bool:

@@ -129,7 +129,6 @@ class RobotCore:
         self._done_when_at_rest = False
         self._start_requested = False
         self.stop_started: float | None = None  # [s] when the current stop began
-        self.at_rest: float | None = None  # [s] when it came to rest
 
     # -- inputs ---------------------------------------------------------------------------
     def tracker_sample(self, stamp: float, X_SR: Array) -> None:
@@ -162,10 +161,6 @@ class RobotCore:
         return (
             self._first_stamp is not None and s is not None and s - self._first_stamp >= WARM_UP_S
         )
-
-    @property
-    def moving(self) -> bool:
-        return self.mode in ("running", "stopping")
 
     # -- the estimate and the task in B ----------------------------------------------------
     def X_BP(self, t: float) -> Array:
@@ -313,7 +308,7 @@ class RobotCore:
         self._task_from, self._task_start = self.task_time(now), None  # the task clock stops
         self._ramp_s = 0.0
         self._done_when_at_rest = done
-        self.stop_started, self.at_rest = now, None
+        self.stop_started = now
         (logger.info if done else logger.warning)("stopping: %s", reason)
 
     def _stop_tick(self, now: float) -> ArmTick:
@@ -323,7 +318,6 @@ class RobotCore:
             and float(np.max(np.abs(arm_tick.plant.v))) < 1e-3
         )
         if self.mode == "stopping" and at_rest:
-            self.at_rest = now
             self.mode = "done" if self._done_when_at_rest else "holding"
             assert self.stop_started is not None
             logger.info(

@@ -135,7 +135,6 @@ class TrackerDevice:
         self._next_stamp: float | None = None
         self._pending: deque[TrackerSample] = deque()
         self._publisher: Publisher[PoseSample] | None = None
-        self.published = 0
 
     def attach(self, bus: Bus, cell: str, now: float) -> None:
         self._publisher = bus.publisher(key(cell, self.name, POSE), PoseSample)
@@ -161,7 +160,6 @@ class TrackerDevice:
         if self._source is not None:
             for stamp, X_SR in self._source.drain():
                 self._publisher.put(pose_message(stamp, X_SR, "S", "R"))
-                self.published += 1
             return
         assert self.sensor is not None
         if self._next_stamp is None:
@@ -182,7 +180,6 @@ class TrackerDevice:
         while self._pending and self._pending[0].available <= now:
             sample = self._pending.popleft()
             self._publisher.put(pose_message(sample.stamp, sample.X_SR, "S", "R"))
-            self.published += 1
 
     def finished(self) -> bool:
         return False
