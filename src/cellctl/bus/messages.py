@@ -12,6 +12,7 @@ and ``tuple[float, float, float]`` (fixed length).
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import numbers
 import typing
@@ -300,3 +301,40 @@ class Command(Message, kind="command"):
             raise MessageError(
                 self.kind, "value", f"speed must be within {low:g}..{high:g}", value=self.value
             )
+
+
+@dataclass(frozen=True)
+class RigState(Message, kind="rig_state"):
+    """A rig's state for viewers and recordings: `values[i]` is the quantity named by the i-th
+    comma-separated entry of `names` (SI units, the rig's docs list them), e.g.
+    names="t,pan,tilt,ball_x,ball_y,ball_z"."""
+
+    names: str
+    values: tuple[float, ...]
+
+    def _check(self) -> None:
+        count = len(self.names.split(",")) if self.names else 0
+        if count != len(self.values):
+            raise MessageError(
+                self.kind, "values", f"has {len(self.values)} numbers for {count} names"
+            )
+
+
+@dataclass(frozen=True)
+class RigEvent(Message, kind="rig_event"):
+    """One outcome of a rig's run: a trial (a throw, a swing-up, a stabiliser run) or, last,
+    event="summary", whose `detail` is the rig's section of the run report. `detail` is a JSON
+    object."""
+
+    event: str
+    detail: str = "{}"
+
+    def _check(self) -> None:
+        if not self.event.strip():
+            raise MessageError(self.kind, "event", "is empty")
+        try:
+            parsed = json.loads(self.detail)
+        except ValueError as error:
+            raise MessageError(self.kind, "detail", f"is not JSON: {error}") from None
+        if not isinstance(parsed, dict):
+            raise MessageError(self.kind, "detail", "is not a JSON object")

@@ -1,7 +1,9 @@
 """Run one device as its own process:
 
-    python -m cellctl.devices robot|plotter|tracker|dc-motor --cell NAME --config JSON \
-        [--listen EP]... [--connect EP]... [--mode peer|client] [--duration S]
+    python -m cellctl.devices KIND --cell NAME --config JSON [--listen EP]... [--connect EP]... \
+        [--mode peer|client] [--duration S]
+
+KIND: robot, plotter, tracker, dc-motor, juggler or pendulum.
 
 The cell daemon starts each device this way; the JSON is the device's table of the cell file.
 Exit codes: 0 left in a safe state, 1 could not reach one, 2 bad configuration.
@@ -45,8 +47,22 @@ def _dc_motor(data: Mapping[str, Any]) -> Device:
     return DcMotorDevice(DcMotorDeviceConfig.from_mapping(data, "dc-motor"))
 
 
+def _juggler(data: Mapping[str, Any]) -> Device:
+    from cellctl.devices.juggler import JugglerDevice, JugglerDeviceConfig
+
+    return JugglerDevice(JugglerDeviceConfig.from_mapping(data, "juggler"))
+
+
+def _pendulum(data: Mapping[str, Any]) -> Device:
+    from cellctl.devices.pendulum import PendulumDevice, PendulumDeviceConfig
+
+    return PendulumDevice(PendulumDeviceConfig.from_mapping(data, "pendulum"))
+
+
 KINDS: dict[str, Callable[[Mapping[str, Any]], Device]] = {
     "dc-motor": _dc_motor,
+    "juggler": _juggler,
+    "pendulum": _pendulum,
     "robot": _robot,
     "plotter": _plotter,
     "tracker": _tracker,

@@ -15,6 +15,8 @@ from cellctl.bus.messages import (
     JointState,
     Message,
     PoseSample,
+    RigEvent,
+    RigState,
     RobotMode,
     Status,
     TaskPoint,
@@ -31,6 +33,8 @@ STATUS = "status"  # every device: alive and its loop rate, 1 Hz
 ESTOP = "estop"  # anyone: stop the robot now
 COMMAND = "command"  # operator: start, pause, resume, stop
 SETPOINT = "setpoint"  # anyone: a joint target for a single-axis device (JointState q)
+RIG_STATE = "rig_state"  # a rig (juggler, pendulum): its state, decimated for viewers
+OUTCOME = "outcome"  # a rig: one event per trial, then the "summary" (its report section)
 
 STREAM_KINDS: dict[str, type[Message]] = {
     POSE: PoseSample,
@@ -43,6 +47,8 @@ STREAM_KINDS: dict[str, type[Message]] = {
     ESTOP: EStop,
     COMMAND: Command,
     SETPOINT: JointState,
+    RIG_STATE: RigState,
+    OUTCOME: RigEvent,
 }
 
 
