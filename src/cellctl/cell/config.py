@@ -11,6 +11,11 @@
     [robot]     `cellctl.devices.robot.RobotDeviceConfig` fields
     [plotter]   `cellctl.devices.plotter.PlotterDeviceConfig` fields, `motion` a table
     [tracker]   `cellctl.devices.tracker.TrackerDeviceConfig` fields, `spec` a table
+    [juggler]   a rig beside the robot (or alone): `cellctl.devices.juggler.JugglerDeviceConfig`
+    [pendulum]  another rig: `cellctl.devices.pendulum.PendulumDeviceConfig`
+
+A cell holds the fixtureless robot cell when it has a [robot] table (then [world] and the task are
+required), any of the rigs, or both: `cells/lab.toml` holds every rig on one bus.
 
 Every device gets its own table plus what the world gives it: the tracker the true geometry
 (simulation), the robot only X_RP (the receiver's mounting, known by construction) — its X_BS
@@ -19,9 +24,10 @@ comes from the calibration file.
 
 from __future__ import annotations
 
+import importlib
 import tomllib
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -35,8 +41,12 @@ from cellctl.errors import ConfigError
 from cellctl.geometry import Array
 from cellctl.planning.palette_motion import PaletteMotion
 
-TABLES = ("cell", "bus", "world", "robot", "plotter", "tracker")
-DEVICE_ORDER = ("plotter", "tracker", "robot")  # started in this order: truth, sensor, arm
+ARM_DEVICES = ("plotter", "tracker", "robot")  # started in this order: truth, sensor, arm
+RIG_CONFIGS = {  # rig kind: its device's config class (module, name), imported when checked
+    "juggler": ("cellctl.devices.juggler", "JugglerDeviceConfig"),
+    "pendulum": ("cellctl.devices.pendulum", "PendulumDeviceConfig"),
+}
+TABLES = ("cell", "bus", "world", *ARM_DEVICES, *RIG_CONFIGS)
 DEFAULT_PORT = 7447
 
 
@@ -68,14 +78,13 @@ class MeshPlan:
 
 
 @dataclass(frozen=True)
-class CellFile:
-    path: Path
-    name: str
+class ArmCell:
+    """The fixtureless robot cell inside a cell file: the robot, the plotter, the tracker, the
+    task they run and the simulated world's true geometry."""
+
     task: Path
     calibration: Path | None
-    duration: float | None
     compare_uncorrected: bool
-    bus: MeshPlan
     X_BW: Array
     X_BS: Array
     X_RP: Array
@@ -84,16 +93,6 @@ class CellFile:
     @property
     def motion(self) -> PaletteMotion:
         return motion_from_mapping(self.tables["plotter"].get("motion", {}), "plotter.motion")
-
-    def with_port(self, port: int) -> CellFile:
-        plan = MeshPlan(self.bus.mode, self.bus.host, port, self.bus.connect)
-        return _replace(self, bus=plan)
-
-    def with_task(self, task: Path) -> CellFile:
-        return _replace(self, task=task)
-
-    def with_calibration(self, calibration: Path | None) -> CellFile:
-        return _replace(self, calibration=calibration)
 
     def device_config(self, kind: str, *, use_correction: bool = True) -> dict[str, Any]:
         """The JSON-able table a device process is started with."""
@@ -116,10 +115,91 @@ class CellFile:
         return table
 
 
-def _replace(cell: CellFile, **changes: Any) -> CellFile:
-    from dataclasses import replace
+@dataclass(frozen=True)
+class CellFile:
+    """A cell: the fixtureless robot cell (`arm`, when the file has a [robot] table), the rigs
+    beside it (`rigs`: each rig device's table by kind), and how their processes meet."""
 
-    return replace(cell, **changes)
+    path: Path
+    name: str
+    duration: float | None
+    bus: MeshPlan
+    arm: ArmCell | None
+    rigs: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+
+    @property
+    def devices(self) -> tuple[str, ...]:
+        """Every device kind of the cell, in start order (the mesh's index order)."""
+        return (ARM_DEVICES if self.arm is not None else ()) + tuple(self.rigs)
+
+    def require_arm(self) -> ArmCell:
+        if self.arm is None:
+            raise ConfigError(f"{self.path}: the cell has no robot (no [robot] table)")
+        return self.arm
+
+    # The arm's parts, for the many callers that only deal with the fixtureless cell.
+    @property
+    def task(self) -> Path:
+        return self.require_arm().task
+
+    @property
+    def calibration(self) -> Path | None:
+        return self.require_arm().calibration
+
+    @property
+    def compare_uncorrected(self) -> bool:
+        return self.arm is not None and self.arm.compare_uncorrected
+
+    @property
+    def X_BW(self) -> Array:
+        return self.require_arm().X_BW
+
+    @property
+    def X_BS(self) -> Array:
+        return self.require_arm().X_BS
+
+    @property
+    def X_RP(self) -> Array:
+        return self.require_arm().X_RP
+
+    @property
+    def tables(self) -> Mapping[str, Mapping[str, Any]]:
+        return self.require_arm().tables
+
+    @property
+    def motion(self) -> PaletteMotion:
+        return self.require_arm().motion
+
+    def device_config(self, kind: str, *, use_correction: bool = True) -> dict[str, Any]:
+        """The JSON-able table the `kind` device's process is started with."""
+        if kind in self.rigs:
+            return dict(self.rigs[kind])
+        return self.require_arm().device_config(kind, use_correction=use_correction)
+
+    def with_port(self, port: int) -> CellFile:
+        return replace(self, bus=MeshPlan(self.bus.mode, self.bus.host, port, self.bus.connect))
+
+    def with_task(self, task: Path) -> CellFile:
+        return replace(self, arm=replace(self.require_arm(), task=task))
+
+    def with_calibration(self, calibration: Path | None) -> CellFile:
+        return replace(self, arm=replace(self.require_arm(), calibration=calibration))
+
+    def with_rig_settings(self, kind: str, **settings: Any) -> CellFile:
+        """The cell with `settings` overriding the `kind` rig's table (checked again)."""
+        if kind not in self.rigs:
+            held = ", ".join(self.rigs) or "none"
+            raise ConfigError(f"{self.path}: the cell holds no {kind} rig (rigs: {held})")
+        table = {**self.rigs[kind], **settings}
+        check_rig(kind, table, f"{self.path} [{kind}]")
+        return replace(self, rigs={**self.rigs, kind: table})
+
+
+def check_rig(kind: str, table: Mapping[str, Any], where: str) -> None:
+    """Validate a rig's table with its device's own config class, before any process starts."""
+    module_name, class_name = RIG_CONFIGS[kind]
+    config_class = getattr(importlib.import_module(module_name), class_name)
+    config_class.from_mapping(table, where)
 
 
 def _table(data: Mapping[str, Any], name: str, where: str) -> dict[str, Any]:
@@ -162,15 +242,39 @@ def load_cell(path: str | Path) -> CellFile:
         cell, {"name", "task", "calibration", "duration", "compare_uncorrected"}, f"{where} [cell]"
     )
     name = check_part(f"{where} [cell].name", cell.get("name", path.stem))
+    duration = cell.get("duration")
+    if duration is not None and not (isinstance(duration, int | float) and duration > 0):
+        raise ConfigError(f"{where} [cell].duration: {duration!r} is not a positive time [s]")
+    rigs = {kind: _table(data, kind, where) for kind in RIG_CONFIGS if kind in data}
+    for kind, table in rigs.items():
+        check_rig(kind, table, f"{where} [{kind}]")
+    arm = _arm(data, cell, path) if "robot" in data else None
+    if arm is None:
+        stray = sorted(set(data) & {"world", "plotter", "tracker"}) + sorted(
+            set(cell) & {"task", "calibration", "compare_uncorrected"}
+        )
+        if stray:
+            raise ConfigError(f"{where}: {', '.join(stray)} belong to a robot; the cell has none")
+        if not rigs:
+            raise ConfigError(f"{where}: the cell holds no device ([robot] or a rig table)")
+    return CellFile(
+        path=path,
+        name=name,
+        duration=float(duration) if duration is not None else None,
+        bus=_mesh(_table(data, "bus", where), f"{where} [bus]"),
+        arm=arm,
+        rigs=rigs,
+    )
+
+
+def _arm(data: Mapping[str, Any], cell: Mapping[str, Any], path: Path) -> ArmCell:
+    where = str(path)
     if "task" not in cell:
-        raise ConfigError(f"{where} [cell].task: a cell needs a task file")
+        raise ConfigError(f"{where} [cell].task: a cell with a robot needs a task file")
     task = (path.parent / str(cell["task"])).resolve()
     calibration = (
         (path.parent / str(cell["calibration"])).resolve() if "calibration" in cell else None
     )
-    duration = cell.get("duration")
-    if duration is not None and not (isinstance(duration, int | float) and duration > 0):
-        raise ConfigError(f"{where} [cell].duration: {duration!r} is not a positive time [s]")
     world = _table(data, "world", where)
     frames = {
         n: frame_from_mapping(world[n], f"{where} [world].{n}") if n in world else None
@@ -179,23 +283,18 @@ def load_cell(path: str | Path) -> CellFile:
     for n, X in frames.items():
         if X is None:
             raise ConfigError(f"{where} [world].{n}: missing (the simulated cell's true geometry)")
-    tables = {kind: _table(data, kind, where) for kind in DEVICE_ORDER}
-    cell_file = CellFile(
-        path=path,
-        name=name,
+    arm = ArmCell(
         task=task,
         calibration=calibration,
-        duration=float(duration) if duration is not None else None,
         compare_uncorrected=bool(cell.get("compare_uncorrected", False)),
-        bus=_mesh(_table(data, "bus", where), f"{where} [bus]"),
         X_BW=frames["X_BW"],  # type: ignore[arg-type]
         X_BS=frames["X_BS"],  # type: ignore[arg-type]
         X_RP=frames["X_RP"],  # type: ignore[arg-type]
-        tables=tables,
+        tables={kind: _table(data, kind, where) for kind in ARM_DEVICES},
     )
-    robot = dict(cell_file.device_config("robot"))
+    robot = dict(arm.device_config("robot"))
     robot.pop("calibration", None)  # may not exist yet: `cellctl run` makes it
     RobotDeviceConfig.from_mapping(robot, f"{where} [robot]")
-    PlotterDeviceConfig.from_mapping(cell_file.device_config("plotter"), f"{where} [plotter]")
-    TrackerDeviceConfig.from_mapping(cell_file.device_config("tracker"), f"{where} [tracker]")
-    return cell_file
+    PlotterDeviceConfig.from_mapping(arm.device_config("plotter"), f"{where} [plotter]")
+    TrackerDeviceConfig.from_mapping(arm.device_config("tracker"), f"{where} [tracker]")
+    return arm

@@ -38,13 +38,13 @@ from tqdm import tqdm
 
 from cellctl.bus import clock
 from cellctl.bus.keys import key
-from cellctl.bus.messages import Command, RobotMode, TaskPoint
+from cellctl.bus.messages import Command, RigEvent, RobotMode, TaskPoint
 from cellctl.bus.session import Bus, DeviceWatcher
-from cellctl.cell.config import DEVICE_ORDER, CellFile
+from cellctl.cell.config import CellFile
 from cellctl.cell.recorder import CellRecorder
-from cellctl.cell.report import TipTrace, figures, read_run, tip_trace
+from cellctl.cell.report import TipTrace, figures, read_run, rig_summaries, tip_trace
 from cellctl.devices.robot_core import PAUSED
-from cellctl.devices.streams import COMMAND, MODE, TASK
+from cellctl.devices.streams import COMMAND, MODE, OUTCOME, TASK
 from cellctl.errors import CellctlError
 from cellctl.robots import load_arm
 
@@ -118,11 +118,12 @@ class PhaseResult:
 
 
 class _RobotWatch:
-    """The robot's mode and task progress, as the bus tells them."""
+    """The robot's mode and task progress, and each rig's trials, as the bus tells them."""
 
     def __init__(self) -> None:
         self.mode: RobotMode | None = None
         self.pen_down_seconds = 0.0
+        self.trials: dict[str, int] = {}  # rig: outcome events so far
         self._last_pen: float | None = None
         self.changed = threading.Event()
 
@@ -139,6 +140,12 @@ class _RobotWatch:
         if message.pen_down and self._last_pen is not None:
             self.pen_down_seconds += message.stamp - self._last_pen
         self._last_pen = message.stamp if message.pen_down else None
+
+    def on_outcome(self, topic: str, message: RigEvent) -> None:
+        rig = topic.split("/")[2]
+        self.trials[rig] = self.trials.get(rig, 0) + 1
+        if message.event == "summary":
+            self.changed.set()
 
 
 def _wait(predicate: Callable[[], bool], timeout: float, poll: float = 0.02) -> bool:
@@ -160,9 +167,10 @@ def run_phase(
     progress: bool,
     interrupted: threading.Event,
     faults: Faults | None = None,
+    rig_time_scale: float = 1.0,
 ) -> PhaseResult:
     """One run of the cell; `faults(control)`, called every 20–50 ms, lets tests inject
-    failures while it runs."""
+    failures while it runs. Rigs whose table sets no `time_scale` run at `rig_time_scale`."""
     recording = run_dir / f"{cell.name}-{name}.mcap"
     processes: dict[str, DeviceProcess] = {}
     watch = _RobotWatch()
@@ -173,21 +181,24 @@ def run_phase(
             devices = bus.watch_devices(cell.name)
             bus.subscribe(key(cell.name, "robot", MODE), RobotMode, watch.on_mode)
             bus.subscribe(key(cell.name, "robot", TASK), TaskPoint, watch.on_task)
+            bus.subscribe_keyed(f"cellctl/{cell.name}/*/{OUTCOME}", RigEvent, watch.on_outcome)
             commands = bus.publisher(key(cell.name, "daemon", COMMAND), Command)
-            for index, kind in enumerate(DEVICE_ORDER, start=1):
+            for index, kind in enumerate(cell.devices, start=1):
                 config = cell.device_config(kind, use_correction=use_correction)
+                if kind in cell.rigs:
+                    config.setdefault("time_scale", rig_time_scale)
                 args = ["--cell", cell.name, "--config", json.dumps(config)]
                 args += cell.bus.device_args(index)
                 processes[kind] = DeviceProcess(kind, args, run_dir / f"{name}-{kind}.log")
             for kind, process in processes.items():
                 if not _wait(_up_or_dead(kind, process, devices), UP_TIMEOUT):
                     raise CellctlError(f"device {kind} did not come up in {UP_TIMEOUT:.0f} s")
-                if not process.alive():
+                if not process.alive() and process.process.returncode != 0:
                     raise CellctlError(
                         f"device {kind} exited with code {process.process.returncode} "
                         f"before coming up:\n{process.log_tail()}"
                     )
-            logger.info("%s: every device up: %s", name, ", ".join(sorted(devices.alive())))
+            logger.info("%s: every device up: %s", name, ", ".join(sorted(processes)))
             control = PhaseControl(bus, cell.name, processes, watch)
             ended_by = _supervise(
                 cell,
@@ -205,9 +216,15 @@ def run_phase(
     for kind, code in codes.items():
         if code not in (0, -9) and not (kind in processes and ended_by.startswith(f"{kind} ")):
             logger.warning("%s exited with %s:\n%s", kind, code, processes[kind].log_tail())
-    record = read_run(recording, cell.name)
-    trace = tip_trace(load_arm(_robot_name(cell)), record, cell.X_BW)
-    result = figures(record, trace, recording)
+    result: dict[str, Any] = {}
+    trace = TipTrace.empty()
+    if cell.arm is not None:
+        record = read_run(recording, cell.name)
+        trace = tip_trace(load_arm(_robot_name(cell)), record, cell.X_BW)
+        result = figures(record, trace, recording)
+    else:
+        result["recording"] = str(recording)
+    result.update(rig_summaries(recording, cell.name, cell.rigs))
     result["rejected_messages"] = recorder.rejected
     return PhaseResult(name, result, ended_by, trace, codes)
 
@@ -230,9 +247,14 @@ def _supervise(
     interrupted: threading.Event,
     faults: Faults | None,
 ) -> str:
+    """Watch the phase until the robot is done and every rig has finished its trials (the task
+    done), or something ends it early; then return why it ended."""
     processes, watch = control.processes, control.watch
+    has_arm = cell.arm is not None
+    rigs = set(cell.rigs)
     started = clock.now()
-    bar = tqdm(total=None, desc=f"{cell.name}", unit="s drawn", disable=not progress, leave=False)
+    unit = "s drawn" if has_arm else "trials"
+    bar = tqdm(total=None, desc=f"{cell.name}", unit=unit, disable=not progress, leave=False)
     asked_stop: str | None = None
     asked_at = 0.0
     try:
@@ -244,33 +266,42 @@ def _supervise(
                 faults(control)
             mode = watch.mode.mode if watch.mode else "starting"
             if progress:
-                bar.n = round(watch.pen_down_seconds, 1)
-                bar.set_postfix_str(mode, refresh=True)
-            if mode == "done":
-                return "task done"
-            if mode == "holding":
+                bar.n = round(watch.pen_down_seconds, 1) if has_arm else sum(watch.trials.values())
+                bar.set_postfix_str(mode if has_arm else ", ".join(sorted(rigs)), refresh=True)
+            for rig in sorted(rigs):
+                code = processes[rig].process.poll()
+                if code == 0:
+                    rigs.discard(rig)  # its trials are done and it left in a safe state
+                elif code is not None:
+                    return f"{rig} process exited ({code})"
+            robot_at_rest = not has_arm or mode in ("done", "holding")
+            if has_arm and mode == "holding":
                 reason = watch.mode.reason if watch.mode else ""
-                if reason != PAUSED or asked_stop is not None:
-                    return asked_stop or f"safety stop: {reason}"
+                if reason != PAUSED and asked_stop is None:
+                    return f"safety stop: {reason}"
                 # paused by an operator: the run goes on until resumed, stopped or out of time
-            dead = [k for k, p in processes.items() if not p.alive()]
-            if "robot" in dead:
+                robot_at_rest = reason != PAUSED or asked_stop is not None
+            if has_arm and mode != "done" and not processes["robot"].alive():
                 return f"robot process exited ({processes['robot'].process.returncode})"
             if asked_stop is None:
+                if (not has_arm or mode == "done") and not rigs:
+                    return "task done"
                 if interrupted.is_set():
                     asked_stop = "interrupted (Ctrl-C)"
                 elif duration is not None and elapsed >= duration:
                     asked_stop = f"duration {duration:g} s reached"
-                elif mode == "starting" and elapsed > START_TIMEOUT:
+                elif has_arm and mode == "starting" and elapsed > START_TIMEOUT:
                     asked_stop = f"the robot did not start in {START_TIMEOUT:.0f} s"
                 if asked_stop is not None:
-                    logger.info("stopping the robot: %s", asked_stop)
+                    logger.info("stopping the cell: %s", asked_stop)
                     commands.put(Command(stamp=now, action="stop", source="daemon"))
                     asked_at = now
-            elif now - asked_at > REST_TIMEOUT:
-                return f"{asked_stop}; the robot did not report rest in {REST_TIMEOUT:.0f} s"
-            elif mode == "starting":
-                return asked_stop
+            else:
+                if (robot_at_rest or mode == "starting") and not rigs:
+                    return asked_stop
+                if now - asked_at > REST_TIMEOUT:
+                    waiting = (["the robot"] if not robot_at_rest else []) + sorted(rigs)
+                    return f"{asked_stop}; {', '.join(waiting)} not at rest in {REST_TIMEOUT:.0f} s"
             watch.changed.wait(0.05)
             watch.changed.clear()
     finally:

@@ -10,15 +10,16 @@ its distance to the reference. Neither the estimator nor the calibration enters 
 from __future__ import annotations
 
 import bisect
-from collections.abc import Iterable
+import json
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from cellctl.bus.messages import JointState, PoseSample, RobotMode, Status, TaskPoint
-from cellctl.devices.streams import JOINTS, MODE, PALETTE, STATUS, TASK, pose_matrix
+from cellctl.bus.messages import JointState, PoseSample, RigEvent, RobotMode, Status, TaskPoint
+from cellctl.devices.streams import JOINTS, MODE, OUTCOME, PALETTE, STATUS, TASK, pose_matrix
 from cellctl.geometry import Array, interpolate_pose, points_in_frames
 from cellctl.recording import read_bus_messages
 from cellctl.robots import Arm
@@ -29,6 +30,10 @@ class TipTrace:
     t: Array  # (N,) [s] stamps with the pen down
     tip_P: Array  # (N, 3) [m] measured tip in the true palette frame
     reference_P: Array  # (N, 3) [m]
+
+    @classmethod
+    def empty(cls) -> TipTrace:
+        return cls(np.empty(0), np.empty((0, 3)), np.empty((0, 3)))
 
     @property
     def error_mm(self) -> Array:
@@ -77,7 +82,7 @@ def tip_trace(arm: Arm, record: RunRecord, X_BW: Array) -> TipTrace:
         keep.append(s)
         X_BP.append(X_BW @ interpolate_pose(s, t0, X0, t1, X1))
     if not keep:
-        return TipTrace(np.empty(0), np.empty((0, 3)), np.empty((0, 3)))
+        return TipTrace.empty()
     q = np.array([record.joints[s].q for s in keep])
     tip_P = points_in_frames(arm.fk(q)[:, :3, 3], np.array(X_BP))
     reference = np.array([record.task[s].p_P for s in keep])
@@ -116,3 +121,25 @@ def figures(record: RunRecord, trace: TipTrace, path: Path) -> dict[str, Any]:
         "device_rates_hz": rates,
         "recording": str(path),
     }
+
+
+def rig_summaries(
+    path: Path, cell: str, rigs: Mapping[str, Mapping[str, Any]]
+) -> dict[str, dict[str, Any]]:
+    """Each rig's report section: its recorded `summary` outcome, with the count of trials
+    recorded before it (a rig that ended early has trials but no summary)."""
+    sections: dict[str, dict[str, Any]] = {}
+    for kind, table in rigs.items():
+        name = str(table.get("name", kind))
+        topic = f"cellctl/{cell}/{name}/{OUTCOME}"
+        trials, summary = 0, None
+        for _, message in read_bus_messages(path, [topic]):
+            if not isinstance(message, RigEvent):
+                continue
+            if message.event == "summary":
+                summary = json.loads(message.detail)
+            else:
+                trials += 1
+        section = {"summary_recorded": summary is not None, "trials_recorded": trials}
+        sections[kind] = {**(summary or {}), **section}
+    return sections

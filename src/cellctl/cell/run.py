@@ -7,7 +7,7 @@ import json
 import logging
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +32,7 @@ class RunOptions:
     progress: bool = True
     plot: Path | None = None  # the ink and the tip error of each phase
     compare_uncorrected: bool | None = None  # None: as the cell file says
+    viewing: bool = False  # a viewer watches: the rigs run in real time
 
 
 def check_before_motion(cell: CellFile) -> dict[str, Any]:
@@ -62,15 +63,19 @@ def run_cell(
     stop = interrupted or threading.Event()
     options.run_dir.mkdir(parents=True, exist_ok=True)
     report: dict[str, Any] = {"cell": cell.name, "cell_file": str(cell.path)}
-    report["task"] = check_before_motion(cell)
-    report["calibration"] = ensure_calibration(cell, progress=options.progress)
+    if cell.arm is not None:
+        report["task"] = check_before_motion(cell)
+        report["calibration"] = ensure_calibration(cell, progress=options.progress)
+    # A rig alone on a headless run steps its simulation as fast as the CPU allows; beside the
+    # robot (which needs the cores to keep its 1 kHz) or under a viewer, in real time.
+    rig_time_scale = 1.0 if cell.arm is not None or options.viewing else 0.0
     phases = [("calibrated", True)]
     compare = (
         cell.compare_uncorrected
         if options.compare_uncorrected is None
         else options.compare_uncorrected
     )
-    if compare and cell.calibration is not None:
+    if compare and cell.arm is not None and cell.arm.calibration is not None:
         phases.append(("uncorrected", False))
     duration = options.duration if options.duration is not None else cell.duration
     traces = {}
@@ -78,7 +83,7 @@ def run_cell(
         if stop.is_set():
             break
         result = run_phase(
-            cell,
+            cell if name == "calibrated" else replace(cell, rigs={}),  # the rigs run once
             name,
             options.run_dir,
             use_correction=use_correction,
@@ -86,6 +91,7 @@ def run_cell(
             progress=options.progress,
             interrupted=stop,
             faults=faults,
+            rig_time_scale=rig_time_scale,
         )
         traces[name] = result.trace
         figures = {"ended_by": result.ended_by, "exit_codes": result.exit_codes, **result.figures}

@@ -1,6 +1,7 @@
 """`cellctl run CELL.toml`: run a cell, every device its own process on Zenoh.
 
     cellctl run cells/fixtureless.toml --headless --report r.json
+    cellctl run cells/juggler.toml --headless --throws 200 --throw forward --report r.json
 
 Exit codes: 0 the task ran to its end; 1 the run ended otherwise (a safety stop, the duration,
 Ctrl-C); 2 the cell or its task was refused before any motion.
@@ -39,6 +40,10 @@ def register(sub: Any) -> None:
         default=None,
         help="also run without the field correction (default: as the cell file says)",
     )
+    p.add_argument("--throws", type=int, default=None, help="juggler: how many throws")
+    p.add_argument(
+        "--throw", choices=("vertical", "forward"), default=None, help="juggler: the throw"
+    )
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(run=_run)
 
@@ -50,6 +55,9 @@ def _run(args: argparse.Namespace) -> int:
         cell = cell.with_task(args.task.resolve())
     if args.port is not None:
         cell = cell.with_port(args.port)
+    juggler = {k: v for k, v in (("throws", args.throws), ("throw", args.throw)) if v is not None}
+    if juggler:
+        cell = cell.with_rig_settings("juggler", **juggler)
     interrupted = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: interrupted.set())  # stop cleanly, robot at rest
     signal.signal(signal.SIGTERM, lambda *_: interrupted.set())
@@ -60,6 +68,7 @@ def _run(args: argparse.Namespace) -> int:
         progress=not args.no_progress and sys.stderr.isatty(),
         compare_uncorrected=args.compare_uncorrected,
         plot=args.plot,
+        viewing=args.view,
     )
     viewer = _start_viewer(cell, args.view_port) if args.view else None
     try:
@@ -74,11 +83,10 @@ def _run(args: argparse.Namespace) -> int:
 def _start_viewer(cell: CellFile, port: int) -> Any:
     """The viewer as one more peer of the cell's mesh, up before the first device starts and
     kept through every phase."""
-    from cellctl.cell.config import DEVICE_ORDER
     from cellctl.view import mesh_peer, start_viewer
 
     viewer = start_viewer(
-        mesh_peer(cell.bus.host, cell.bus.port, len(DEVICE_ORDER) + 1),
+        mesh_peer(cell.bus.host, cell.bus.port, len(cell.devices) + 1),
         cell.name,
         port=port,
         robot=str(cell.tables["robot"].get("robot", "crs-a255")),
@@ -101,7 +109,22 @@ def _summary(report: dict[str, Any]) -> None:
         ended, recording = figures.get("ended_by"), figures.get("recording")
         return f"{name}: {drawn}; ended by {ended}; recording {recording}"
 
-    print(line(report["cell"], report))
+    if "tip_error_rms_mm" in report:
+        print(line(report["cell"], report))
+    else:
+        ended, recording = report.get("ended_by"), report.get("recording")
+        print(f"{report['cell']}: ended by {ended}; recording {recording}")
     for name in ("uncorrected",):
         if name in report:
             print(line(f"{report['cell']} ({name})", report[name]))
+    for rig in ("juggler", "pendulum"):
+        if rig in report:
+            print(f"{rig}: {_rig_line(report[rig])}")
+
+
+def _rig_line(section: dict[str, Any]) -> str:
+    """The rig's headline figures: its top-level numbers and flags."""
+    shown = {k: v for k, v in section.items() if isinstance(v, bool | int | float | str)}
+    return ", ".join(
+        f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in shown.items()
+    )

@@ -17,7 +17,7 @@ from typing import Any
 
 from cellctl.bus.config import BusConfig
 from cellctl.bus.shutdown import stop_on_signals
-from cellctl.cell.config import DEVICE_ORDER, CellFile, load_cell
+from cellctl.cell.config import CellFile, load_cell
 
 DEFAULT_CELL = Path("cells/fixtureless.toml")
 
@@ -49,7 +49,7 @@ def mesh_endpoints(cell: CellFile) -> BusConfig:
     plan = cell.bus
     if plan.mode == "client":
         return BusConfig(mode="client", connect=plan.connect)
-    return mesh_peer(plan.host, plan.port, len(DEVICE_ORDER) + 1)  # the daemon and each device
+    return mesh_peer(plan.host, plan.port, len(cell.devices) + 1)  # the daemon and each device
 
 
 def _run(args: argparse.Namespace) -> int:
