@@ -176,5 +176,5 @@ def test_a_recording_without_joints_is_refused(tmp_path: Path) -> None:
     path = tmp_path / "empty.mcap"
     with RecordingWriter(path) as writer:
         writer.write("cellctl/x/robot/note", {"stamp": 1.0, "text": "nothing"})
-    with pytest.raises(CellctlError, match="no robot joints"):
+    with pytest.raises(CellctlError, match="no robot joints nor rig states"):
         start_replay(path, port=free_port_block(1))

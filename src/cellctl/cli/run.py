@@ -83,16 +83,14 @@ def _run(args: argparse.Namespace) -> int:
 def _start_viewer(cell: CellFile, port: int) -> Any:
     """The viewer as one more peer of the cell's mesh, up before the first device starts and
     kept through every phase."""
+    from cellctl.cli.view import scene_of
     from cellctl.view import mesh_peer, start_viewer
 
     viewer = start_viewer(
         mesh_peer(cell.bus.host, cell.bus.port, len(cell.devices) + 1),
         cell.name,
         port=port,
-        robot=str(cell.tables["robot"].get("robot", "crs-a255")),
-        X_BW=cell.X_BW,
-        X_BS=cell.X_BS,
-        task=cell.task,
+        **scene_of(cell),
     )
     logging.getLogger("cellctl").info("viewer at %s", viewer.url)
     return viewer

@@ -52,6 +52,19 @@ def mesh_endpoints(cell: CellFile) -> BusConfig:
     return mesh_peer(plan.host, plan.port, len(cell.devices) + 1)  # the daemon and each device
 
 
+def scene_of(cell: CellFile, task: Path | None = None) -> dict[str, Any]:
+    """What the viewer draws of `cell`: the robot cell's arm, frames and task (`task` instead
+    of the cell's when given), or only the rigs when it has no robot."""
+    if cell.arm is None:
+        return {"draw_arm": False}
+    return {
+        "robot": str(cell.tables["robot"].get("robot", "crs-a255")),
+        "X_BW": cell.X_BW,
+        "X_BS": cell.X_BS,
+        "task": task if task is not None else cell.task,
+    }
+
+
 def _run(args: argparse.Namespace) -> int:
     from cellctl.view import Viewer, start_replay, start_viewer  # viser: only when viewing
 
@@ -59,18 +72,14 @@ def _run(args: argparse.Namespace) -> int:
     cell = load_cell(args.cell)
     if args.bus_port is not None:
         cell = cell.with_port(args.bus_port)
-    task = args.task if args.task is not None else cell.task
-    robot = str(cell.tables["robot"].get("robot", "crs-a255"))
+    scene = scene_of(cell, args.task)
     served = {k: v for k, v in (("port", args.port), ("host", args.host)) if v is not None}
     viewer: Viewer
     if args.replay is not None:
         viewer = start_replay(
             args.replay,
             **served,
-            robot=robot,
-            X_BW=cell.X_BW,
-            X_BS=cell.X_BS,
-            task=task,
+            **scene,
             playing=not args.paused,
         )
     else:
@@ -78,10 +87,7 @@ def _run(args: argparse.Namespace) -> int:
             mesh_endpoints(cell),
             cell.name,
             **served,
-            robot=robot,
-            X_BW=cell.X_BW,
-            X_BS=cell.X_BS,
-            task=task,
+            **scene,
         )
     with viewer, stop_on_signals() as stop:
         print(f"cellctl view: {viewer.url} (Ctrl-C to stop)", flush=True)

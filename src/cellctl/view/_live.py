@@ -15,7 +15,15 @@ from collections.abc import Callable
 
 import numpy as np
 
-from cellctl.bus.messages import JointState, Message, PoseSample, RobotMode, Status, TaskPoint
+from cellctl.bus.messages import (
+    JointState,
+    Message,
+    PoseSample,
+    RigState,
+    RobotMode,
+    Status,
+    TaskPoint,
+)
 from cellctl.bus.session import Bus, DeviceEvent, Subscription
 from cellctl.devices.streams import (
     COMMAND,
@@ -25,6 +33,7 @@ from cellctl.devices.streams import (
     PALETTE,
     PALETTE_ESTIMATE,
     POSE,
+    RIG_STATE,
     STATUS,
     STREAM_KINDS,
     TASK,
@@ -54,6 +63,7 @@ class LiveCell:
         self.received = 0  # messages the callbacks stored
         self._seen: dict[str, float] = {}  # device -> newest stamp [s]
         self._status: dict[str, Status] = {}
+        self._rigs: dict[str, RigState] = {}  # rig device -> its newest state
         self._alive: dict[str, bool] = {}
         self._joints: deque[JointState] = deque(maxlen=QUEUE)
         self._tasks: deque[TaskPoint] = deque(maxlen=QUEUE)
@@ -89,6 +99,8 @@ class LiveCell:
                 queue.append(message)
             elif stream == STATUS:
                 self._status[topic.split("/", 3)[2]] = message  # type: ignore[assignment]
+            elif stream == RIG_STATE:
+                self._rigs[topic.split("/", 3)[2]] = message  # type: ignore[assignment]
             self.received += 1
 
         return on_message
@@ -124,6 +136,10 @@ class LiveCell:
         picture.error_t = np.fromiter(self._error_t, float, len(self._error_t))
         picture.error_mm = np.fromiter(self._error_mm, float, len(self._error_mm))
         picture.error_truth = self._has_truth
+        picture.rigs = {
+            device: dict(zip(state.names.split(","), state.values, strict=True))
+            for device, state in list(self._rigs.items())
+        }
         return picture
 
     @property

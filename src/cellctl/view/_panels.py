@@ -12,6 +12,7 @@ import viser.uplot
 
 from cellctl.bus.messages import SPEED_RANGE
 from cellctl.view._picture import DeviceRow, Picture
+from cellctl.view._rigs import rig_line
 from cellctl.view._scene import CellScene
 
 ESTOP_LABEL = "E-STOP"
@@ -76,6 +77,7 @@ class Panels:
         tabs = gui.add_tab_group()
         with tabs.add_tab("Status"):
             self.status = gui.add_markdown(status_table([]))
+            self.rigs = gui.add_markdown("")
         with tabs.add_tab("Tip error"):
             self.plot = gui.add_uplot(
                 data=(np.array([-PLOT_WINDOW_S, 0.0]), np.array([np.nan, np.nan])),
@@ -145,6 +147,9 @@ class Panels:
             text = status_table(picture.devices)
             if text != self._status_text:
                 self._status_text = self.status.content = text
+            rigs = "\n\n".join(rig_line(d, v) for d, v in sorted(picture.rigs.items()))
+            if rigs != self.rigs.content:
+                self.rigs.content = rigs
         if now >= self._next_plot:
             self._next_plot = now + PLOT_PERIOD_S
             self._update_plot(picture)

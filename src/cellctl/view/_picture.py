@@ -37,6 +37,7 @@ class Picture:
     error_t: Array = field(default_factory=lambda: np.empty(0))  # (M,) [s] cell clock
     error_mm: Array = field(default_factory=lambda: np.empty(0))  # (M,) [mm] tip error
     error_truth: bool = True  # the error is against the true palette (else the estimate)
+    rigs: dict[str, dict[str, float]] = field(default_factory=dict)  # device: named values
 
 
 class Source(Protocol):

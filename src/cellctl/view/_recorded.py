@@ -12,13 +12,14 @@ from typing import NamedTuple
 import numpy as np
 
 from cellctl.bus.keys import parse_key
-from cellctl.bus.messages import JointState, PoseSample, RobotMode, Status, TaskPoint
+from cellctl.bus.messages import JointState, PoseSample, RigState, RobotMode, Status, TaskPoint
 from cellctl.devices.streams import (
     JOINTS,
     MODE,
     PALETTE,
     PALETTE_ESTIMATE,
     POSE,
+    RIG_STATE,
     STATUS,
     TASK,
     pose_matrix,
@@ -54,6 +55,7 @@ class Recording:
         self.modes: list[RobotMode] = []
         self.status: dict[str, list[Status]] = defaultdict(list)
         seen: dict[str, list[float]] = defaultdict(list)
+        rigs: dict[str, list[RigState]] = defaultdict(list)
         cells: set[str] = set()
         for topic, message in read_bus_messages(path):
             try:
@@ -71,6 +73,8 @@ class Recording:
                 tasks[message.stamp] = message
             elif stream == MODE and isinstance(message, RobotMode):
                 self.modes.append(message)
+            elif stream == RIG_STATE and isinstance(message, RigState):
+                rigs[parts.device].append(message)
             elif stream == STATUS and isinstance(message, Status):
                 self.status[parts.device].append(message)
             elif stream in (PALETTE, PALETTE_ESTIMATE, POSE) and isinstance(message, PoseSample):
@@ -78,8 +82,10 @@ class Recording:
                 if not t or message.stamp >= t[-1]:
                     t.append(message.stamp)
                     X.append(pose_matrix(message))
-        if not joints:
-            raise CellctlError(f"{path}: no robot joints recorded; nothing to replay")
+        if not joints and not rigs:
+            raise CellctlError(
+                f"{path}: no robot joints nor rig states recorded; nothing to replay"
+            )
         if len(cells) > 1:
             raise CellctlError(
                 f"{path}: streams of several cells ({', '.join(sorted(cells))}); choose one"
@@ -87,7 +93,13 @@ class Recording:
         self.cell = cells.pop()
         joints.sort(key=lambda j: j.stamp)
         self.joints_t = np.array([j.stamp for j in joints])
-        self.joints_q = np.array([j.q for j in joints])
+        self.joints_q = (
+            np.array([j.q for j in joints])
+            if joints
+            else np.empty((0, len(arm.description.joints)))
+        )
+        self.rigs = {d: sorted(states, key=lambda s: s.stamp) for d, states in rigs.items()}
+        self.rig_t = {d: [s.stamp for s in states] for d, states in self.rigs.items()}
         self.palette = _Poses(*poses[PALETTE])
         self.estimate = _Poses(*poses[PALETTE_ESTIMATE])
         self.tracker = _Poses(*poses[POSE])
@@ -208,6 +220,11 @@ class RecordedCell:
         if m:
             picture.mode, picture.reason = rec.modes[m - 1].mode, rec.modes[m - 1].reason
         picture.devices = self._devices(t)
+        for device, stamps in rec.rig_t.items():
+            r = bisect.bisect_right(stamps, t)
+            if r:
+                state = rec.rigs[device][r - 1]
+                picture.rigs[device] = dict(zip(state.names.split(","), state.values, strict=True))
         n = int(np.searchsorted(rec.ink_t, t, side="right"))
         lo = int(np.searchsorted(rec.ink_t, t - ERROR_WINDOW_S))
         picture.error_t, picture.error_mm = rec.ink_t[lo:n], rec.error_mm[lo:n]

@@ -18,6 +18,7 @@ from cellctl.kinematics import ArmDescription
 from cellctl.view._arm_model import arm_solids, joint_transforms, wxyz
 from cellctl.view._ink import InkTrace, segments
 from cellctl.view._picture import Picture
+from cellctl.view._rigs import RigScene
 
 ARM_RGB = (232, 118, 26)  # the links: the pixel tests look for this orange
 JOINT_RGB = (70, 72, 80)
@@ -55,7 +56,9 @@ class CellScene:
         task_strokes: list[Array] | None = None,
         X_BW: Array | None = None,
         X_BS: Array | None = None,
+        arm: bool = True,
     ) -> None:
+        """`arm` False: a cell of rigs only; the arm is not drawn."""
         self.server = server
         self.description = description
         self.X_BS = X_BS
@@ -68,7 +71,8 @@ class CellScene:
         scene.add_frame("/B", axes_length=0.1, axes_radius=0.003)
         if X_BW is not None:
             _pose(scene.add_frame("/W", axes_length=FRAME_AXES, axes_radius=0.002), X_BW)
-        self._arm_frames = self._add_arm(description)
+        self._arm_frames = self._add_arm(description) if arm else []
+        self.rigs = RigScene(server)
         self._add_palette(task_strokes or [])
         self.estimate = scene.add_frame(
             "/palette_estimate", axes_length=FRAME_AXES, axes_radius=0.002, visible=False
@@ -218,6 +222,7 @@ class CellScene:
                 self.reference.position = picture.p_P + LIFT
                 self.reference.visible = True
             self._apply_ink(ink)
+            self.rigs.apply(picture.rigs)
         self.updates += 1
 
     def _apply_ink(self, ink: InkTrace) -> None:

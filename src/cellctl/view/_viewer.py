@@ -208,6 +208,7 @@ def start_viewer(
     X_BS: Array | None = None,
     task: str | Path | None = None,
     rate_hz: float = DEFAULT_RATE_HZ,
+    draw_arm: bool = True,
 ) -> Viewer:
     """Serve the live view of `cell` at http://host:port.
 
@@ -219,6 +220,7 @@ def start_viewer(
         (`plotter/palette`, X_WP); without it the palette is drawn at the robot's estimate.
     X_BS: (4, 4) the tracker source S in B, where the tracker's frames are drawn.
     task: the task file whose path is drawn in the palette frame.
+    draw_arm: False for a cell of rigs only (the rigs are drawn from their `rig_state`).
     """
     arm = load_arm(robot)
     strokes = _task_strokes(task)
@@ -231,7 +233,9 @@ def start_viewer(
         source = LiveCell(session, cell, arm, X_BW)
         closers.insert(0, source.close)
         controls = _Controls(session, cell)
-        scene = CellScene(server, arm.description, task_strokes=strokes, X_BW=X_BW, X_BS=X_BS)
+        scene = CellScene(
+            server, arm.description, task_strokes=strokes, X_BW=X_BW, X_BS=X_BS, arm=draw_arm
+        )
         panels = Panels(
             server,
             scene,
@@ -264,6 +268,7 @@ def start_replay(
     cell: str | None = None,
     rate_hz: float = DEFAULT_RATE_HZ,
     playing: bool = True,
+    draw_arm: bool = True,
 ) -> Viewer:
     """Serve a recording (MCAP) at http://host:port with a time scrubber and play/pause.
     Frames and files as for `start_viewer`; `cell` picks one if the file holds several."""
@@ -274,7 +279,12 @@ def start_replay(
     server = _server(host, port)
     try:
         scene = CellScene(
-            server, arm.description, task_strokes=_task_strokes(task), X_BW=X_BW, X_BS=X_BS
+            server,
+            arm.description,
+            task_strokes=_task_strokes(task),
+            X_BW=X_BW,
+            X_BS=X_BS,
+            arm=draw_arm,
         )
         panels = Panels(
             server,
