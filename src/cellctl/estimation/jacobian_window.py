@@ -1,0 +1,73 @@
+"""Windowed least squares: J = DF·DQ⁺ over the last `window` increments (the seed's estimator).
+
+DQ (n, w) holds the last w joint increments as columns, DF (m, w) the sensor increments. The
+plain pseudo-inverse solution is DF·DQ⁺; where DQ leaves a joint direction unexcited (an arm
+drawing in a plane moves its joints in a 2–3-dimensional subspace), DQ⁺ would set the estimate
+to zero there. Instead the solve is pulled towards the previous estimate with a weight ρ:
+
+    J = argmin ‖DF − J·DQ‖² + ρ·‖J − J_prev‖²  =  (DF·DQᵀ + ρ·J_prev)·(DQ·DQᵀ + ρ·I)⁻¹
+
+so a direction excited by much more than √ρ is the data's, and one excited by much less keeps
+what was learnt before. ρ = w·ridge², with `ridge` [rad] the RMS increment that counts as "some"
+excitation. The conditioning check is on DQ itself: its σ_max/σ_min and σ_min as an RMS
+increment, both reported; the estimate is `trusted` when they are within bounds.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from cellctl.estimation.jacobian_base import (
+    JacobianEstimateError,
+    JacobianEstimator,
+    excitation_report,
+)
+from cellctl.geometry import Array
+
+
+class WindowedJacobian(JacobianEstimator):
+    """J = DF·DQ⁺ over a sliding window, regularised towards the previous estimate."""
+
+    def __init__(
+        self,
+        J0: ArrayLike,
+        *,
+        window: int = 40,
+        stride: int = 1,
+        ridge: float = 1e-5,
+        max_condition: float = 100.0,
+        min_excitation: float = 1e-4,
+    ) -> None:
+        super().__init__(
+            J0, stride=stride, max_condition=max_condition, min_excitation=min_excitation
+        )
+        if window < 1:
+            raise JacobianEstimateError(f"window must be ≥ 1 increment, got {window}")
+        if not ridge >= 0.0:
+            raise JacobianEstimateError(f"ridge must be ≥ 0 [rad], got {ridge}")
+        self.window = window
+        self.ridge = float(ridge)  # [rad]
+        self._dq: deque[Array] = deque(maxlen=window)
+        self._df: deque[Array] = deque(maxlen=window)
+
+    def _fold(self, dq: Array, df: Array) -> None:
+        self._dq.append(dq)
+        self._df.append(df)
+        DQ, DF = np.array(self._dq).T, np.array(self._df).T  # (n, w), (m, w)
+        rho = len(self._dq) * self.ridge**2
+        lhs = DQ @ DQ.T + rho * np.eye(self.n)
+        rhs = DF @ DQ.T + rho * self._J
+        # lhs is symmetric positive definite (ρ > 0) or at worst singular (ρ = 0, too few
+        # increments): lstsq then gives the minimum-norm J, DF·DQ⁺ itself.
+        self._J = np.linalg.lstsq(lhs, rhs.T, rcond=None)[0].T
+
+    def _report(self) -> tuple[float, float, float]:
+        if not self._dq:
+            return float("inf"), 0.0, 0.0
+        DQ, DF = np.array(self._dq).T, np.array(self._df).T
+        condition, excitation = excitation_report(DQ @ DQ.T, DQ.shape[1])
+        residual = float(np.sqrt(np.mean((DF - self._J @ DQ) ** 2)))
+        return condition, excitation, residual
