@@ -128,3 +128,32 @@ def test_the_speed_slider_slows_the_task_clock_and_the_pen_stays_on_the_path(
     after = np.array([e for t, _, e in bench.errors if t > slowed_at])
     assert float(np.sqrt(np.mean(after**2))) < 0.3
     assert float(after.max()) < 1.0
+
+
+def test_a_new_task_is_taken_when_done_and_drawn_from_its_start(arm: Arm, cell: CellFile) -> None:
+    bench = Bench(arm, cell)
+    bench.core.start()
+    bench.run(20.0, until=lambda c: c.task_time(c.t) > 1.0)
+    assert bench.core.load_task(bench.task) == "the robot is running"  # not mid-task
+    square = load_task(ROOT / "cells" / "tasks" / "square.toml").timed()
+    bench.core.stop("stop asked")  # an operator's stop: the next task may follow it
+    bench.run(1.0)
+    assert bench.core.mode == "holding"
+    assert bench.core.load_task(square) == ""
+    assert (bench.core.mode, bench.core.task_time(bench.t)) == ("starting", 0.0)
+    drawn_before = len(bench.errors)
+    bench.run(60.0, until=lambda c: c.mode == "done")
+    assert bench.core.mode == "done" and bench.core.task is square
+    after = np.array([e for _, _, e in bench.errors[drawn_before:]])
+    assert len(after) > 0.9 * sum(s.t1 - s.t0 for s in square.segments if s.pen_down) / DT
+    assert float(np.sqrt(np.mean(after**2))) < 0.3
+
+
+def test_no_new_task_after_a_safety_stop(arm: Arm, cell: CellFile) -> None:
+    bench = Bench(arm, cell)
+    bench.core.start()
+    bench.run(20.0, until=lambda c: c.task_time(c.t) > 1.0)
+    bench.core.stop("tracker stale: test")
+    bench.run(1.0)
+    assert bench.core.load_task(bench.task) == "the robot is holding (tracker stale: test)"
+    assert bench.core.mode == "holding"

@@ -338,3 +338,43 @@ class RigEvent(Message, kind="rig_event"):
             raise MessageError(self.kind, "detail", f"is not JSON: {error}") from None
         if not isinstance(parsed, dict):
             raise MessageError(self.kind, "detail", "is not a JSON object")
+
+
+TASK_SOURCE_LIMIT = 200_000  # [characters] of a task file or an SVG sent over the bus
+
+
+@dataclass(frozen=True)
+class TaskSource(Message, kind="task_source"):
+    """A task to draw next, as its files' text, so it travels between hosts: the task TOML
+    and the SVG its `svg` strokes name (`file = svg_file`, a plain file name). `source` says
+    who asked."""
+
+    name: str
+    toml: str
+    svg: str = ""
+    svg_file: str = "task.svg"
+    source: str = ""
+
+    def _check(self) -> None:
+        if not self.name.strip():
+            raise MessageError(self.kind, "name", "is empty")
+        plain = self.svg_file and "/" not in self.svg_file and "\\" not in self.svg_file
+        if not plain or self.svg_file.startswith("."):
+            raise MessageError(
+                self.kind, "svg_file", "must be a plain file name", value=self.svg_file
+            )
+        for name in ("toml", "svg"):
+            if len(getattr(self, name)) > TASK_SOURCE_LIMIT:
+                raise MessageError(
+                    self.kind, name, f"is longer than {TASK_SOURCE_LIMIT} characters"
+                )
+
+
+@dataclass(frozen=True)
+class Notice(Message, kind="notice"):
+    """Something the operator should read: a task refused, a choice applied. `task` names the
+    task it concerns ("" none)."""
+
+    text: str
+    refused: bool = False
+    task: str = ""

@@ -43,7 +43,8 @@ from cellctl.bus.session import Bus, DeviceWatcher
 from cellctl.cell.config import CellFile
 from cellctl.cell.recorder import CellRecorder
 from cellctl.cell.report import TipTrace, figures, read_run, rig_summaries, tip_trace
-from cellctl.devices.robot_core import PAUSED
+from cellctl.cell.task_choice import TaskChooser
+from cellctl.devices.robot_core import OPERATOR_STOP, PAUSED
 from cellctl.devices.streams import COMMAND, MODE, OUTCOME, TASK
 from cellctl.errors import CellctlError
 from cellctl.robots import load_arm
@@ -168,15 +169,20 @@ def run_phase(
     interrupted: threading.Event,
     faults: Faults | None = None,
     rig_time_scale: float = 1.0,
+    keep_up: bool = False,
 ) -> PhaseResult:
     """One run of the cell; `faults(control)`, called every 20–50 ms, lets tests inject
-    failures while it runs. Rigs whose table sets no `time_scale` run at `rig_time_scale`."""
+    failures while it runs. Rigs whose table sets no `time_scale` run at `rig_time_scale`.
+    `keep_up` (an operator watches): the task's end, a pause or an operator's stop leave the
+    cell up for the next task the operator chooses; Ctrl-C, the duration or a safety stop end
+    it."""
     recording = run_dir / f"{cell.name}-{name}.mcap"
     processes: dict[str, DeviceProcess] = {}
     watch = _RobotWatch()
     ended_by = "?"
     with Bus(cell.bus.daemon()) as bus:
         recorder = CellRecorder(bus, cell.name, recording)
+        chooser = TaskChooser(bus, cell) if cell.arm is not None else None
         try:
             devices = bus.watch_devices(cell.name)
             bus.subscribe(key(cell.name, "robot", MODE), RobotMode, watch.on_mode)
@@ -208,9 +214,12 @@ def run_phase(
                 progress=progress,
                 interrupted=interrupted,
                 faults=faults,
+                keep_up=keep_up,
             )
             time.sleep(HOLD_RECORD_S)
         finally:
+            if chooser is not None:
+                chooser.close()
             codes = {kind: p.stop() for kind, p in reversed(processes.items())}
             recorder.close()
     for kind, code in codes.items():
@@ -246,6 +255,7 @@ def _supervise(
     progress: bool,
     interrupted: threading.Event,
     faults: Faults | None,
+    keep_up: bool = False,
 ) -> str:
     """Watch the phase until the robot is done and every rig has finished its trials (the task
     done), or something ends it early; then return why it ended."""
@@ -257,6 +267,7 @@ def _supervise(
     bar = tqdm(total=None, desc=f"{cell.name}", unit=unit, disable=not progress, leave=False)
     asked_stop: str | None = None
     asked_at = 0.0
+    has_run = False  # the robot has left `starting` once (a new task brings it back there)
     try:
         while True:
             now = clock.now()
@@ -265,6 +276,7 @@ def _supervise(
             if faults is not None:
                 faults(control)
             mode = watch.mode.mode if watch.mode else "starting"
+            has_run = has_run or mode != "starting"
             if progress:
                 bar.n = round(watch.pen_down_seconds, 1) if has_arm else sum(watch.trials.values())
                 bar.set_postfix_str(mode if has_arm else ", ".join(sorted(rigs)), refresh=True)
@@ -277,20 +289,21 @@ def _supervise(
             robot_at_rest = not has_arm or mode in ("done", "holding")
             if has_arm and mode == "holding":
                 reason = watch.mode.reason if watch.mode else ""
-                if reason != PAUSED and asked_stop is None:
+                held = (PAUSED, OPERATOR_STOP) if keep_up else (PAUSED,)
+                if reason not in held and asked_stop is None:
                     return f"safety stop: {reason}"
                 # paused by an operator: the run goes on until resumed, stopped or out of time
-                robot_at_rest = reason != PAUSED or asked_stop is not None
+                robot_at_rest = reason not in held or asked_stop is not None
             if has_arm and mode != "done" and not processes["robot"].alive():
                 return f"robot process exited ({processes['robot'].process.returncode})"
             if asked_stop is None:
-                if (not has_arm or mode == "done") and not rigs:
+                if (not has_arm or (mode == "done" and not keep_up)) and not rigs:
                     return "task done"
                 if interrupted.is_set():
                     asked_stop = "interrupted (Ctrl-C)"
                 elif duration is not None and elapsed >= duration:
                     asked_stop = f"duration {duration:g} s reached"
-                elif has_arm and mode == "starting" and elapsed > START_TIMEOUT:
+                elif has_arm and not has_run and elapsed > START_TIMEOUT:
                     asked_stop = f"the robot did not start in {START_TIMEOUT:.0f} s"
                 if asked_stop is not None:
                     logger.info("stopping the cell: %s", asked_stop)

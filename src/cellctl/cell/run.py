@@ -17,7 +17,7 @@ from cellctl.cell.daemon import Faults, run_phase
 from cellctl.cell.plot import plot_runs
 from cellctl.errors import ConfigError
 from cellctl.robots import load_arm
-from cellctl.tasks import check_task, load_task, palette_poses
+from cellctl.tasks import TimedPath, check_task, load_task, palette_poses
 
 logger = logging.getLogger("cellctl.cell")
 
@@ -35,15 +35,19 @@ class RunOptions:
     viewing: bool = False  # a viewer watches: the rigs run in real time
 
 
-def check_before_motion(cell: CellFile) -> dict[str, Any]:
+def check_path(cell: CellFile, path: TimedPath) -> None:
     """Refuse a task that would leave the reachable space under any palette pose of the
     plotter's program (UnreachableError names the point and the reason)."""
     arm = load_arm(str(cell.tables["robot"].get("robot", "crs-a255")))
-    path = load_task(cell.task).timed()
-    motion = cell.motion
     span = max(path.duration + 15.0, 60.0)  # the approach and a margin: the palette keeps moving
+    check_task(arm, path, palette_poses(cell.X_BW, cell.motion, span, CHECK_POSES))
+
+
+def check_before_motion(cell: CellFile) -> dict[str, Any]:
+    """`check_path` on the cell's task, with what the report says of it."""
+    path = load_task(cell.task).timed()
     started = time.perf_counter()
-    check_task(arm, path, palette_poses(cell.X_BW, motion, span, CHECK_POSES))
+    check_path(cell, path)
     return {
         "task": str(cell.task),
         "task_duration_s": path.duration,
@@ -92,6 +96,7 @@ def run_cell(
             interrupted=stop,
             faults=faults,
             rig_time_scale=rig_time_scale,
+            keep_up=options.viewing,
         )
         traces[name] = result.trace
         figures = {"ended_by": result.ended_by, "exit_codes": result.exit_codes, **result.figures}

@@ -65,6 +65,17 @@ def scene_of(cell: CellFile, task: Path | None = None) -> dict[str, Any]:
     }
 
 
+def task_choices(cell: CellFile) -> dict[str, Path]:
+    """The tasks an operator may choose in a live viewer: the cell's own first, then every task
+    file beside it."""
+    if cell.arm is None:
+        return {}
+    choices = {cell.task.stem: cell.task}
+    for path in sorted(cell.task.parent.glob("*.toml")):
+        choices.setdefault(path.stem, path)
+    return choices
+
+
 def _run(args: argparse.Namespace) -> int:
     from cellctl.view import Viewer, start_replay, start_viewer  # viser: only when viewing
 
@@ -88,6 +99,7 @@ def _run(args: argparse.Namespace) -> int:
             cell.name,
             **served,
             **scene,
+            tasks=task_choices(cell),
         )
     with viewer, stop_on_signals() as stop:
         print(f"cellctl view: {viewer.url} (Ctrl-C to stop)", flush=True)

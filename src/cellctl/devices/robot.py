@@ -32,24 +32,35 @@ import numpy as np
 
 from cellctl.bus import clock
 from cellctl.bus.keys import key
-from cellctl.bus.messages import Command, EStop, JointState, PoseSample, RobotMode, TaskPoint
+from cellctl.bus.messages import (
+    Command,
+    EStop,
+    JointState,
+    Notice,
+    PoseSample,
+    RobotMode,
+    TaskPoint,
+    TaskSource,
+)
 from cellctl.bus.session import Bus, DeviceEvent, Publisher
 from cellctl.bus.watchdog import StreamWatchdog
 from cellctl.control.arm_loop import ArmLoopConfig
 from cellctl.devices.config import frame_from_mapping, known_fields
-from cellctl.devices.robot_core import RobotCore, TaskPath, default_home
+from cellctl.devices.robot_core import OPERATOR_STOP, RobotCore, TaskPath, default_home
 from cellctl.devices.streams import (
     COMMAND,
     ESTOP,
     JOINTS,
     MODE,
+    NOTICE,
     PALETTE_ESTIMATE,
     POSE,
     TASK,
+    TASK_LOAD,
     pose_matrix,
     pose_message,
 )
-from cellctl.errors import ConfigError
+from cellctl.errors import CellctlError, ConfigError
 from cellctl.geometry import Array
 from cellctl.robots import load_arm
 
@@ -149,6 +160,7 @@ class RobotDevice:
         self._late_since: float | None = None  # [s] tick time the ticks began running late
         self._events: deque[str] = deque()  # stop reasons from bus threads
         self._commands: deque[Command] = deque()
+        self._new_tasks: deque[tuple[str, TaskPath]] = deque()  # (name, path) parsed off-loop
         self._lock = threading.Lock()
         self._t = 0.0
         self._ticks = 0
@@ -165,10 +177,12 @@ class RobotDevice:
             TASK: bus.publisher(key(cell, self.name, TASK), TaskPoint),
             MODE: bus.publisher(key(cell, self.name, MODE), RobotMode),
             PALETTE_ESTIMATE: bus.publisher(key(cell, self.name, PALETTE_ESTIMATE), PoseSample),
+            NOTICE: bus.publisher(key(cell, self.name, NOTICE), Notice),
         }
         bus.subscribe(key(cell, c.tracker, POSE), PoseSample, self._on_pose)
         bus.subscribe(f"cellctl/{cell}/*/{ESTOP}", EStop, self._on_estop)
         bus.subscribe(f"cellctl/{cell}/*/{COMMAND}", Command, self._on_command)
+        bus.subscribe(key(cell, "daemon", TASK_LOAD), TaskSource, self._on_task_load)
         bus.watch_devices(cell, self._on_device)
         self._t = now
         if c.autostart:
@@ -182,6 +196,23 @@ class RobotDevice:
 
     def _on_command(self, message: Command) -> None:
         self._commands.append(message)
+
+    def _on_task_load(self, message: TaskSource) -> None:
+        """A task the daemon checked: parsed and timed here, on the bus's thread, so the
+        servo loop only swaps it in."""
+        from cellctl.tasks import TaskText, task_from_text
+
+        text = TaskText(message.name, message.toml, message.svg, message.svg_file)
+        try:
+            path = task_from_text(text).timed()
+        except CellctlError as error:
+            self._notice(f"task {message.name!r} refused: {error}", message.name, refused=True)
+            return
+        self._new_tasks.append((message.name, path))
+
+    def _notice(self, text: str, task: str, *, refused: bool = False) -> None:
+        (logger.warning if refused else logger.info)("%s", text)
+        self._pub[NOTICE].put(Notice(stamp=clock.now(), text=text, refused=refused, task=task))
 
     def _on_device(self, event: DeviceEvent) -> None:
         if event.device not in self.config.depends_on:
@@ -212,6 +243,13 @@ class RobotDevice:
             core.stop(self._events.popleft())
         while self._commands:
             self._command(self._commands.popleft())
+        while self._new_tasks:
+            name, path = self._new_tasks.popleft()
+            refused = core.load_task(path)
+            if refused:
+                self._notice(f"task {name!r} refused: {refused}", name, refused=True)
+            else:
+                self._notice(f"drawing task {name!r} next", name)
         if core.mode == "running":
             stale = self._tracker_stale(t)
             if stale:
@@ -258,7 +296,7 @@ class RobotDevice:
         elif action == "resume":
             self.core.resume()
         else:
-            self.core.stop(f"{action} asked")
+            self.core.stop(OPERATOR_STOP if action == "stop" else f"{action} asked")
 
     def _publish(self, tick: Any) -> None:
         arm = tick.arm

@@ -39,6 +39,7 @@ logger = logging.getLogger("cellctl.devices.robot")
 
 WARM_UP_S = 0.5  # [s] of tracker samples before the arm may start: the filter has settled
 PAUSED = "pause asked"  # the reason a paused robot holds with
+OPERATOR_STOP = "stop asked"  # the reason a robot an operator (or the daemon) stopped holds with
 
 
 class TaskPoint(Protocol):
@@ -154,6 +155,24 @@ class RobotCore:
         """After a pause: approach the task where it paused on the moving palette, then go on.
         Ignored (logged) after any other stop: those need a new run."""
         self._resume_requested = True
+
+    def load_task(self, task: TaskPath) -> str:
+        """Draw `task` next, from its start: taken when the robot is not running (starting,
+        done, or holding after a pause or an operator's stop), not after a safety stop, whose
+        cause a new task does not remove. Returns why it was refused ("" when taken)."""
+        operator = self.reason in (PAUSED, OPERATOR_STOP)
+        if not (self.mode in ("starting", "done") or (self.mode == "holding" and operator)):
+            return f"the robot is {self.mode}{f' ({self.reason})' if self.reason else ''}"
+        self.task = task
+        task_file = getattr(task, "task", None)
+        if task_file is not None:
+            self._pen_lift = float(task_file.pen_up - task_file.pen_down)
+        self._task_from, self._task_start, self._paused_at = 0.0, None, None
+        self._stop_requested, self._pause_requested, self._resume_requested = None, False, False
+        if self.mode != "starting":
+            self.mode, self.reason = "starting", ""
+            self._start_requested = True  # approach the new task's start from where the arm is
+        return ""
 
     @property
     def ready(self) -> bool:

@@ -14,12 +14,14 @@ from cellctl.bus.messages import (
     EStop,
     JointState,
     Message,
+    Notice,
     PoseSample,
     RigEvent,
     RigState,
     RobotMode,
     Status,
     TaskPoint,
+    TaskSource,
 )
 from cellctl.geometry import Array, quaternion_from_rotation, rotation_from_quaternion
 
@@ -35,6 +37,9 @@ COMMAND = "command"  # operator: start, pause, resume, stop
 SETPOINT = "setpoint"  # anyone: a joint target for a single-axis device (JointState q)
 RIG_STATE = "rig_state"  # a rig (juggler, pendulum): its state, decimated for viewers
 OUTCOME = "outcome"  # a rig: one event per trial, then the "summary" (its report section)
+TASK_CHOICE = "task_choice"  # operator (viewer): the task to draw next, for the daemon to check
+TASK_LOAD = "task_load"  # daemon: a checked task for the robot to draw next
+NOTICE = "notice"  # daemon: what the operator should read (a task refused, a choice applied)
 
 STREAM_KINDS: dict[str, type[Message]] = {
     POSE: PoseSample,
@@ -49,6 +54,9 @@ STREAM_KINDS: dict[str, type[Message]] = {
     SETPOINT: JointState,
     RIG_STATE: RigState,
     OUTCOME: RigEvent,
+    TASK_CHOICE: TaskSource,
+    TASK_LOAD: TaskSource,
+    NOTICE: Notice,
 }
 
 

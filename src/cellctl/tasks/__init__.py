@@ -63,6 +63,7 @@ from cellctl.tasks._curves import Cubic, Curve, EllipticArc, Line
 from cellctl.tasks._load import STROKE_TYPES, UNITS, load_task, parse_task
 from cellctl.tasks._svg import parse_path, read_svg
 from cellctl.tasks._task import Stroke, Task
+from cellctl.tasks._text import TaskText, svg_task, task_from_text, task_text
 from cellctl.tasks._timing import Segment, TaskPoint, TimedPath, time_task
 
 __all__ = [
@@ -76,6 +77,7 @@ __all__ = [
     "Stroke",
     "Task",
     "TaskPoint",
+    "TaskText",
     "TimedPath",
     "TipSpeedError",
     "check_task",
@@ -86,5 +88,8 @@ __all__ = [
     "parse_task",
     "pen_down_targets",
     "read_svg",
+    "svg_task",
+    "task_from_text",
+    "task_text",
     "time_task",
 ]

@@ -18,6 +18,7 @@ import numpy as np
 from cellctl.bus.messages import (
     JointState,
     Message,
+    Notice,
     PoseSample,
     RigState,
     RobotMode,
@@ -30,6 +31,7 @@ from cellctl.devices.streams import (
     ESTOP,
     JOINTS,
     MODE,
+    NOTICE,
     PALETTE,
     PALETTE_ESTIMATE,
     POSE,
@@ -37,6 +39,8 @@ from cellctl.devices.streams import (
     STATUS,
     STREAM_KINDS,
     TASK,
+    TASK_CHOICE,
+    TASK_LOAD,
     pose_matrix,
 )
 from cellctl.geometry import Array
@@ -48,7 +52,7 @@ QUEUE = 4096  # samples kept per queue between two drains (16 s of joints at 250
 PALETTE_KEEP_S = 1.0  # [s] palette history kept to place the ink of late joint samples
 WAIT_S = 0.25  # [s] a joint sample waits this long for its task point and palette pose
 ERROR_WINDOW_S = 10.0  # [s] of tip error kept for the plot
-_SHOWN = tuple(s for s in STREAM_KINDS if s not in (ESTOP, COMMAND))
+_SHOWN = tuple(s for s in STREAM_KINDS if s not in (ESTOP, COMMAND, TASK_CHOICE, TASK_LOAD))
 
 
 class LiveCell:
@@ -64,6 +68,7 @@ class LiveCell:
         self._seen: dict[str, float] = {}  # device -> newest stamp [s]
         self._status: dict[str, Status] = {}
         self._rigs: dict[str, RigState] = {}  # rig device -> its newest state
+        self._notices: dict[str, Notice] = {}  # device -> its newest notice
         self._alive: dict[str, bool] = {}
         self._joints: deque[JointState] = deque(maxlen=QUEUE)
         self._tasks: deque[TaskPoint] = deque(maxlen=QUEUE)
@@ -99,6 +104,8 @@ class LiveCell:
                 queue.append(message)
             elif stream == STATUS:
                 self._status[topic.split("/", 3)[2]] = message  # type: ignore[assignment]
+            elif stream == NOTICE:
+                self._notices[topic.split("/", 3)[2]] = message  # type: ignore[assignment]
             elif stream == RIG_STATE:
                 self._rigs[topic.split("/", 3)[2]] = message  # type: ignore[assignment]
             self.received += 1
@@ -140,6 +147,7 @@ class LiveCell:
             device: dict(zip(state.names.split(","), state.values, strict=True))
             for device, state in list(self._rigs.items())
         }
+        picture.notices = dict(self._notices)
         return picture
 
     @property

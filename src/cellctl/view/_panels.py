@@ -3,7 +3,9 @@ the robot's mode, then tabs for device status, the tip-error plot, controls and 
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import logging
+from collections.abc import Callable, Mapping
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -11,9 +13,14 @@ import viser
 import viser.uplot
 
 from cellctl.bus.messages import SPEED_RANGE
+from cellctl.errors import CellctlError
+from cellctl.geometry import Array
+from cellctl.tasks import TaskText, svg_task, task_from_text, task_text
 from cellctl.view._picture import DeviceRow, Picture
 from cellctl.view._rigs import rig_line
 from cellctl.view._scene import CellScene
+
+logger = logging.getLogger("cellctl.view")
 
 ESTOP_LABEL = "E-STOP"
 ACTIONS = ("start", "pause", "resume", "stop")  # the operator commands, in panel order
@@ -61,6 +68,8 @@ class Panels:
         on_estop: Callable[[str], None] | None = None,
         on_command: Callable[[str, str], None] | None = None,
         on_speed: Callable[[float, str], None] | None = None,
+        on_task: Callable[[TaskText, str], None] | None = None,
+        tasks: Mapping[str, Path] | None = None,
         duration: float | None = None,
     ) -> None:
         gui = server.gui
@@ -110,10 +119,8 @@ class Panels:
                     )
                     slider = self.task_speed
                     slider.on_update(lambda e: on_speed(float(slider.value), f"viewer ({_who(e)})"))
-                gui.add_markdown(
-                    "*Task choice, SVG upload and palette motion: not yet (the robot and the "
-                    "plotter take their task and program when they start).*"
-                )
+                if on_task is not None:
+                    self._add_task_choice(gui, on_task, dict(tasks or {}))
         if duration is not None:
             with tabs.add_tab("Replay"):
                 self.play = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
@@ -136,9 +143,53 @@ class Panels:
         self._status_text = ""
         self._next_status = 0.0
         self._next_plot = 0.0
+        self._scene = scene
+        self._sent: dict[str, list[Array]] = {}  # task name: its strokes, sent, not yet taken
+        self._notice_stamp = -1.0
+
+    def _add_task_choice(
+        self, gui: Any, on_task: Callable[[TaskText, str], None], tasks: dict[str, Path]
+    ) -> None:
+        """The task to draw next: one of the cell's task files, or an uploaded SVG. The daemon
+        checks it over the palette's motion before the robot sees it; the answer shows below."""
+        self._tasks = tasks
+        self._on_task = on_task
+        self.task_menu: Any = None
+        if tasks:
+            self.task_menu = gui.add_dropdown("task", tuple(tasks), initial_value=next(iter(tasks)))
+            self.draw_task = gui.add_button("Draw this task next", icon=viser.Icon.PENCIL)
+            self.draw_task.on_click(lambda e: self._send_file(str(self.task_menu.value), e))
+        self.upload = gui.add_upload_button(
+            "Upload an SVG as a task", icon=viser.Icon.UPLOAD, mime_type="image/svg+xml"
+        )
+        self.upload.on_upload(self._send_upload)
+        self.notice = gui.add_markdown("")
+
+    def _send_file(self, name: str, event: Any) -> None:
+        try:
+            self.send_task(task_text(self._tasks[name]), f"viewer ({_who(event)})")
+        except CellctlError as error:
+            self.notice.content = f"**refused:** {error}"
+
+    def _send_upload(self, event: Any) -> None:
+        upload = self.upload.value
+        name = Path(upload.name).stem or "upload"
+        try:
+            text = svg_task(name, upload.content.decode("utf-8"))
+            self.send_task(text, f"viewer ({_who(event)}, upload {upload.name})")
+        except (CellctlError, UnicodeDecodeError) as error:
+            self.notice.content = f"**refused:** {upload.name}: {error}"
+
+    def send_task(self, text: TaskText, source: str) -> None:
+        """Parse the task here first (a bad file is refused on the page), then send it."""
+        strokes = task_from_text(text).timed().pen_down_strokes(spacing=1e-3)
+        self._sent[text.name] = strokes
+        self._on_task(text, source)
+        self.notice.content = f"task **{text.name}** sent; the daemon checks it…"
 
     def update(self, picture: Picture, now: float) -> None:
         """Refresh the text and the plot (each at its own, slower, period)."""
+        self._follow_notices(picture)
         mode = mode_line(picture)
         if mode != self.mode.content:
             self.mode.content = mode
@@ -153,6 +204,19 @@ class Panels:
         if now >= self._next_plot:
             self._next_plot = now + PLOT_PERIOD_S
             self._update_plot(picture)
+
+    def _follow_notices(self, picture: Picture) -> None:
+        """Show the newest notice; once the robot takes a task this page sent, draw its path."""
+        if not picture.notices or not hasattr(self, "notice"):
+            return
+        device, newest = max(picture.notices.items(), key=lambda item: item[1].stamp)
+        if newest.stamp <= self._notice_stamp:
+            return
+        self._notice_stamp = newest.stamp
+        self.notice.content = f"**{device}:** {newest.text}"
+        taken = device == "robot" and not newest.refused and newest.task in self._sent
+        if taken:
+            self._scene.set_task(self._sent.pop(newest.task))
 
     def _update_plot(self, picture: Picture) -> None:
         t, e = picture.error_t, picture.error_mm

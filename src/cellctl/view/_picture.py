@@ -7,6 +7,7 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
+from cellctl.bus.messages import Notice
 from cellctl.geometry import Array
 from cellctl.view._ink import InkTrace
 
@@ -38,6 +39,7 @@ class Picture:
     error_mm: Array = field(default_factory=lambda: np.empty(0))  # (M,) [mm] tip error
     error_truth: bool = True  # the error is against the true palette (else the estimate)
     rigs: dict[str, dict[str, float]] = field(default_factory=dict)  # device: named values
+    notices: dict[str, Notice] = field(default_factory=dict)  # device: its newest notice
 
 
 class Source(Protocol):

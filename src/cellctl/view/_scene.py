@@ -194,6 +194,11 @@ class CellScene:
 
     # -- showing -------------------------------------------------------------------------------
 
+    def set_task(self, strokes: list[Array]) -> None:
+        """Draw another task's path on the palette (the ink already laid stays)."""
+        path = [np.stack([s[:-1], s[1:]], axis=1) for s in strokes if len(s) > 1]
+        self.path.points = (np.vstack(path) if path else np.zeros((1, 2, 3))) + LIFT
+
     def show_joint_frames(self, shown: bool) -> None:
         for frame in self._arm_frames:
             frame.show_axes = shown

@@ -20,13 +20,13 @@ import viser
 from cellctl.bus import clock
 from cellctl.bus.config import BusConfig
 from cellctl.bus.keys import key
-from cellctl.bus.messages import Command, EStop
+from cellctl.bus.messages import Command, EStop, TaskSource
 from cellctl.bus.session import Bus
-from cellctl.devices.streams import COMMAND, ESTOP
+from cellctl.devices.streams import COMMAND, ESTOP, TASK_CHOICE
 from cellctl.errors import ConfigError
 from cellctl.geometry import Array
 from cellctl.robots import load_arm
-from cellctl.tasks import load_task
+from cellctl.tasks import TaskText, load_task
 from cellctl.view._live import LiveCell
 from cellctl.view._panels import Panels
 from cellctl.view._picture import Source
@@ -183,6 +183,7 @@ class _Controls:
     def __init__(self, bus: Bus, cell: str) -> None:
         self.estops = bus.publisher(key(cell, VIEWER_DEVICE, ESTOP), EStop)
         self.commands = bus.publisher(key(cell, VIEWER_DEVICE, COMMAND), Command)
+        self.choices = bus.publisher(key(cell, VIEWER_DEVICE, TASK_CHOICE), TaskSource)
 
     def estop(self, reason: str) -> None:
         logger.warning("e-stop: %s", reason)
@@ -191,6 +192,19 @@ class _Controls:
     def command(self, action: str, source: str) -> None:
         logger.info("command %s from %s", action, source)
         self.commands.put(Command(stamp=clock.now(), action=action, source=source))
+
+    def choose_task(self, text: TaskText, source: str) -> None:
+        logger.info("task %r chosen by %s", text.name, source)
+        self.choices.put(
+            TaskSource(
+                stamp=clock.now(),
+                name=text.name,
+                toml=text.toml,
+                svg=text.svg,
+                svg_file=text.svg_file,
+                source=source,
+            )
+        )
 
     def speed(self, value: float, source: str) -> None:
         logger.info("task speed %.2f from %s", value, source)
@@ -209,6 +223,7 @@ def start_viewer(
     task: str | Path | None = None,
     rate_hz: float = DEFAULT_RATE_HZ,
     draw_arm: bool = True,
+    tasks: dict[str, Path] | None = None,
 ) -> Viewer:
     """Serve the live view of `cell` at http://host:port.
 
@@ -221,6 +236,7 @@ def start_viewer(
     X_BS: (4, 4) the tracker source S in B, where the tracker's frames are drawn.
     task: the task file whose path is drawn in the palette frame.
     draw_arm: False for a cell of rigs only (the rigs are drawn from their `rig_state`).
+    tasks: the task files the operator may choose from (name: file); an uploaded SVG adds one.
     """
     arm = load_arm(robot)
     strokes = _task_strokes(task)
@@ -243,6 +259,8 @@ def start_viewer(
             on_estop=controls.estop,
             on_command=controls.command,
             on_speed=controls.speed,
+            on_task=controls.choose_task,
+            tasks=tasks or {},
         )
     except BaseException:
         for close in closers:
