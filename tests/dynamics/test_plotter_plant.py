@@ -178,3 +178,23 @@ def test_a_step_is_cheap_enough_for_a_1khz_device(capsys: pytest.CaptureFixture[
     with capsys.disabled():
         print(f"\n[plotter] x, y, θ with friction, walk program: {median * 1e6:.1f} µs per step")
     assert median < 150e-6  # loose: the cores are shared; the budget is 50 µs
+
+
+def test_a_program_changed_while_moving_is_blended_into_without_a_jump() -> None:
+    from cellctl.planning.motion_switch import BLEND_S, SwitchedMotion
+
+    arc = PaletteMotion(kind="arc", speed=0.05, extent=0.04, turn_rate=0.5)
+    line = PaletteMotion(kind="line", speed=0.05, extent=0.03, turn_rate=0.5)
+    plant = PlotterPlant(arc, PlotterConfig())
+    steps = [plant.step() for _ in range(3000)]
+    switched = SwitchedMotion(arc, line, at=plant.t)
+    plant.set_program(switched)
+    steps += [plant.step() for _ in range(round((BLEND_S + 2.0) / plant.config.dt))]
+    programmed = np.array([s.X_WP_programmed[:2, 3] for s in steps])
+    speed = np.linalg.norm(np.diff(programmed, axis=0), axis=1) / plant.config.dt
+    assert speed.max() < 0.12  # [m/s] never more than about twice the programs' 0.05 m/s
+    error = np.array([math.hypot(*s.error[:2]) for s in steps])
+    assert error[3000:].max() < 3 * error[1000:3000].max()  # the servo keeps up through it
+    # after the blend it is the line program, run from the change
+    t_end = steps[-1].t
+    np.testing.assert_allclose(programmed[-1], line.X_WP(t_end - switched.at)[:2, 3], atol=1e-9)

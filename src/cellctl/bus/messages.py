@@ -378,3 +378,21 @@ class Notice(Message, kind="notice"):
     text: str
     refused: bool = False
     task: str = ""
+
+
+@dataclass(frozen=True)
+class MotionChoice(Message, kind="motion_choice"):
+    """The palette's next program: `motion` a JSON object, the cell file's [plotter].motion
+    table (kind, speed, extent, heading_deg, turn_rate, turn_amplitude_deg, seed)."""
+
+    name: str
+    motion: str
+    source: str = ""
+
+    def _check(self) -> None:
+        try:
+            parsed = json.loads(self.motion)
+        except ValueError as error:
+            raise MessageError(self.kind, "motion", f"is not JSON: {error}") from None
+        if not isinstance(parsed, dict):
+            raise MessageError(self.kind, "motion", "is not a JSON object")

@@ -40,10 +40,10 @@ from cellctl.bus import clock
 from cellctl.bus.keys import key
 from cellctl.bus.messages import Command, RigEvent, RobotMode, TaskPoint
 from cellctl.bus.session import Bus, DeviceWatcher
+from cellctl.cell.choices import OperatorChoices
 from cellctl.cell.config import CellFile
 from cellctl.cell.recorder import CellRecorder
 from cellctl.cell.report import TipTrace, figures, read_run, rig_summaries, tip_trace
-from cellctl.cell.task_choice import TaskChooser
 from cellctl.devices.robot_core import OPERATOR_STOP, PAUSED
 from cellctl.devices.streams import COMMAND, MODE, OUTCOME, TASK
 from cellctl.errors import CellctlError
@@ -182,7 +182,7 @@ def run_phase(
     ended_by = "?"
     with Bus(cell.bus.daemon()) as bus:
         recorder = CellRecorder(bus, cell.name, recording)
-        chooser = TaskChooser(bus, cell) if cell.arm is not None else None
+        choices = OperatorChoices(bus, cell) if cell.arm is not None else None
         try:
             devices = bus.watch_devices(cell.name)
             bus.subscribe(key(cell.name, "robot", MODE), RobotMode, watch.on_mode)
@@ -218,8 +218,8 @@ def run_phase(
             )
             time.sleep(HOLD_RECORD_S)
         finally:
-            if chooser is not None:
-                chooser.close()
+            if choices is not None:
+                choices.close()
             codes = {kind: p.stop() for kind, p in reversed(processes.items())}
             recorder.close()
     for kind, code in codes.items():

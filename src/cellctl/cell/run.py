@@ -16,6 +16,7 @@ from cellctl.cell.config import CellFile
 from cellctl.cell.daemon import Faults, run_phase
 from cellctl.cell.plot import plot_runs
 from cellctl.errors import ConfigError
+from cellctl.planning.palette_motion import PaletteMotion
 from cellctl.robots import load_arm
 from cellctl.tasks import TimedPath, check_task, load_task, palette_poses
 
@@ -35,12 +36,14 @@ class RunOptions:
     viewing: bool = False  # a viewer watches: the rigs run in real time
 
 
-def check_path(cell: CellFile, path: TimedPath) -> None:
+def check_path(cell: CellFile, path: TimedPath, motion: PaletteMotion | None = None) -> None:
     """Refuse a task that would leave the reachable space under any palette pose of the
-    plotter's program (UnreachableError names the point and the reason)."""
+    plotter's program (the cell's, or `motion`); UnreachableError names the point and the
+    reason."""
     arm = load_arm(str(cell.tables["robot"].get("robot", "crs-a255")))
     span = max(path.duration + 15.0, 60.0)  # the approach and a margin: the palette keeps moving
-    check_task(arm, path, palette_poses(cell.X_BW, cell.motion, span, CHECK_POSES))
+    program = motion if motion is not None else cell.motion
+    check_task(arm, path, palette_poses(cell.X_BW, program, span, CHECK_POSES))
 
 
 def check_before_motion(cell: CellFile) -> dict[str, Any]:

@@ -83,7 +83,7 @@ def _run(args: argparse.Namespace) -> int:
 def _start_viewer(cell: CellFile, port: int) -> Any:
     """The viewer as one more peer of the cell's mesh, up before the first device starts and
     kept through every phase."""
-    from cellctl.cli.view import scene_of, task_choices
+    from cellctl.cli.view import motion_choices, scene_of, task_choices
     from cellctl.view import mesh_peer, start_viewer
 
     viewer = start_viewer(
@@ -92,6 +92,7 @@ def _start_viewer(cell: CellFile, port: int) -> Any:
         port=port,
         **scene_of(cell),
         tasks=task_choices(cell),
+        motions=motion_choices(cell),
     )
     logging.getLogger("cellctl").info("viewer at %s", viewer.url)
     return viewer

@@ -76,6 +76,21 @@ def task_choices(cell: CellFile) -> dict[str, Path]:
     return choices
 
 
+def motion_choices(cell: CellFile) -> dict[str, dict[str, Any]]:
+    """The palette programs an operator may choose in a live viewer: the cell's own, and each
+    other kind at the cell's speed, extent and turning (a still palette does not turn)."""
+    if cell.arm is None:
+        return {}
+    own = dict(cell.tables["plotter"].get("motion", {}))
+    kind = str(own.get("kind", "line"))
+    choices = {f"{kind} (the cell's)": own}
+    for other, label in (("line", "line"), ("arc", "arc"), ("walk", "moved by hand")):
+        if other != kind:
+            choices[label] = {**own, "kind": other}
+    choices["still"] = {"kind": "still"}
+    return choices
+
+
 def _run(args: argparse.Namespace) -> int:
     from cellctl.view import Viewer, start_replay, start_viewer  # viser: only when viewing
 
@@ -100,6 +115,7 @@ def _run(args: argparse.Namespace) -> int:
             **served,
             **scene,
             tasks=task_choices(cell),
+            motions=motion_choices(cell),
         )
     with viewer, stop_on_signals() as stop:
         print(f"cellctl view: {viewer.url} (Ctrl-C to stop)", flush=True)

@@ -16,19 +16,23 @@ stage: a program that turns is refused. On shutdown the driver stops the plotter
 
 from __future__ import annotations
 
+import json
 import math
+from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from cellctl.bus import clock
 from cellctl.bus.keys import key
-from cellctl.bus.messages import PoseSample
+from cellctl.bus.messages import MotionChoice, Notice, PoseSample
 from cellctl.bus.session import Bus, Publisher
 from cellctl.devices.config import known_fields, refuse_unknown
 from cellctl.devices.drivers import load_driver
-from cellctl.devices.streams import PALETTE, pose_message
+from cellctl.devices.streams import MOTION_LOAD, NOTICE, PALETTE, pose_message
 from cellctl.errors import ConfigError
 from cellctl.geometry import Array
+from cellctl.planning.motion_switch import PoseProgram, SwitchedMotion
 from cellctl.planning.palette_motion import PaletteMotion
 
 _MOTION_KEYS = {"kind", "speed", "extent", "heading_deg", "turn_rate", "turn_amplitude_deg", "seed"}
@@ -93,6 +97,10 @@ class PlotterDevice:
         self.name = config.name
         self.period = 1.0 / config.rate_hz
         self.motion = motion_from_mapping(config.motion, "plotter.motion")
+        self.program: PoseProgram = self.motion  # the motion, or a switch to another since
+        self._stage = self.motion.turn_rate > 0.0  # a rotation stage: fitted for a turning one
+        self._new_motions: deque[tuple[str, PaletteMotion]] = deque()  # from the bus thread
+        self._notices: Publisher[Notice] | None = None
         self._carrier: Any = None
         self._plotter: Any = None  # the real plotter's driver
         if config.driver:
@@ -101,9 +109,8 @@ class PlotterDevice:
         elif config.plant:
             from cellctl.dynamics.plotter import PlotterConfig, PlotterPlant
 
-            stage = self.motion.turn_rate > 0.0
             self._carrier = PlotterPlant(
-                self.motion, PlotterConfig(dt=self.period, rotation_stage=stage)
+                self.motion, PlotterConfig(dt=self.period, rotation_stage=self._stage)
             )
         self._publish_every = max(1, round(config.rate_hz / config.publish_hz))
         self._publisher: Publisher[PoseSample] | None = None
@@ -113,15 +120,43 @@ class PlotterDevice:
 
     def attach(self, bus: Bus, cell: str, now: float) -> None:
         self._publisher = bus.publisher(key(cell, self.name, PALETTE), PoseSample)
+        self._notices = bus.publisher(key(cell, self.name, NOTICE), Notice)
+        bus.subscribe(key(cell, "daemon", MOTION_LOAD), MotionChoice, self._on_motion)
         self._t0 = now
+
+    def _on_motion(self, message: MotionChoice) -> None:
+        """A program the daemon checked; refused here only if this plotter cannot run it."""
+        try:
+            motion = motion_from_mapping(json.loads(message.motion), f"motion {message.name!r}")
+            if motion.turn_rate > 0.0 and not self._stage:
+                raise ConfigError(f"motion {message.name!r} turns; this plotter has no stage")
+        except ConfigError as error:
+            self._notice(f"refused: {error}", refused=True)
+            return
+        self._new_motions.append((message.name, motion))
+
+    def _notice(self, text: str, *, refused: bool = False) -> None:
+        if self._notices is not None:
+            self._notices.put(Notice(stamp=clock.now(), text=text, refused=refused))
+
+    def _switch(self) -> None:
+        """Blend from the running program into the next one, from the plotter's time now."""
+        while self._new_motions:
+            name, motion = self._new_motions.popleft()
+            self.program = SwitchedMotion(self.program, motion, at=self._steps * self.period)
+            self.motion = motion
+            if self._carrier is not None:
+                self._carrier.set_program(self.program)
+            self._notice(f"palette motion {name!r} from now (blended in over 2 s)")
 
     def _step(self) -> Array:
         if self._carrier is not None:
             X_WP: Array = self._carrier.step().X_WP
             return X_WP
-        return self.motion.X_WP(self._steps * self.period)
+        return self.program.X_WP(self._steps * self.period)
 
     def update(self, now: float) -> None:
+        self._switch()
         if self._plotter is not None:
             self._command(now)
             return
@@ -143,7 +178,7 @@ class PlotterDevice:
         if k <= self._commanded:
             return
         self._commanded = k
-        p = self.motion.X_WP(k * step * self.period)[:3, 3]
+        p = self.program.X_WP(k * step * self.period)[:3, 3]
         x0, y0 = self.config.origin_mm
         self._plotter.move_to(1e-3 * x0 + float(p[0]), 1e-3 * y0 + float(p[1]))
 

@@ -14,6 +14,7 @@ from cellctl.bus.messages import (
     EStop,
     JointState,
     Message,
+    MotionChoice,
     Notice,
     PoseSample,
     RigEvent,
@@ -39,6 +40,8 @@ RIG_STATE = "rig_state"  # a rig (juggler, pendulum): its state, decimated for v
 OUTCOME = "outcome"  # a rig: one event per trial, then the "summary" (its report section)
 TASK_CHOICE = "task_choice"  # operator (viewer): the task to draw next, for the daemon to check
 TASK_LOAD = "task_load"  # daemon: a checked task for the robot to draw next
+MOTION_CHOICE = "motion_choice"  # operator (viewer): the palette's next program, for the daemon
+MOTION_LOAD = "motion_load"  # daemon: a checked program for the plotter to run next
 NOTICE = "notice"  # daemon: what the operator should read (a task refused, a choice applied)
 
 STREAM_KINDS: dict[str, type[Message]] = {
@@ -56,6 +59,8 @@ STREAM_KINDS: dict[str, type[Message]] = {
     OUTCOME: RigEvent,
     TASK_CHOICE: TaskSource,
     TASK_LOAD: TaskSource,
+    MOTION_CHOICE: MotionChoice,
+    MOTION_LOAD: MotionChoice,
     NOTICE: Notice,
 }
 

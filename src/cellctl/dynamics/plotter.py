@@ -387,6 +387,14 @@ class PlotterPlant:
         self._now: Reference = ref.at(t0)
         self.reset(t0)
 
+    def set_program(self, program: PoseProgram) -> None:
+        """Follow `program` from now on, the axes where they are (a `SwitchedMotion` blends
+        from the old program, so the reference stays continuous)."""
+        self.program = program
+        self._ref = _SampledReference(program, self.config.dt)
+        self._ref.restart(self.t)
+        self._now = self._ref.at(self.t)
+
     @property
     def t(self) -> float:
         """[s] the plotter's time now."""

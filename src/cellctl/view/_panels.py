@@ -70,6 +70,8 @@ class Panels:
         on_speed: Callable[[float, str], None] | None = None,
         on_task: Callable[[TaskText, str], None] | None = None,
         tasks: Mapping[str, Path] | None = None,
+        on_motion: Callable[[str, Mapping[str, Any], str], None] | None = None,
+        motions: Mapping[str, Mapping[str, Any]] | None = None,
         duration: float | None = None,
     ) -> None:
         gui = server.gui
@@ -121,6 +123,19 @@ class Panels:
                     slider.on_update(lambda e: on_speed(float(slider.value), f"viewer ({_who(e)})"))
                 if on_task is not None:
                     self._add_task_choice(gui, on_task, dict(tasks or {}))
+                if on_motion is not None and motions:
+                    names = tuple(motions)
+                    self.motion_menu = gui.add_dropdown(
+                        "palette motion", names, initial_value=names[0]
+                    )
+                    self.move = gui.add_button("Move the palette so", icon=viser.Icon.ARROWS_MOVE)
+                    self.move.on_click(
+                        lambda e: on_motion(
+                            str(self.motion_menu.value),
+                            motions[str(self.motion_menu.value)],
+                            f"viewer ({_who(e)})",
+                        )
+                    )
         if duration is not None:
             with tabs.add_tab("Replay"):
                 self.play = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)

@@ -7,12 +7,13 @@ to every browser in one atomic update. Close it explicitly (or use ``with``).
 
 from __future__ import annotations
 
+import json
 import logging
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import viser
@@ -20,9 +21,9 @@ import viser
 from cellctl.bus import clock
 from cellctl.bus.config import BusConfig
 from cellctl.bus.keys import key
-from cellctl.bus.messages import Command, EStop, TaskSource
+from cellctl.bus.messages import Command, EStop, MotionChoice, TaskSource
 from cellctl.bus.session import Bus
-from cellctl.devices.streams import COMMAND, ESTOP, TASK_CHOICE
+from cellctl.devices.streams import COMMAND, ESTOP, MOTION_CHOICE, TASK_CHOICE
 from cellctl.errors import ConfigError
 from cellctl.geometry import Array
 from cellctl.robots import load_arm
@@ -184,6 +185,7 @@ class _Controls:
         self.estops = bus.publisher(key(cell, VIEWER_DEVICE, ESTOP), EStop)
         self.commands = bus.publisher(key(cell, VIEWER_DEVICE, COMMAND), Command)
         self.choices = bus.publisher(key(cell, VIEWER_DEVICE, TASK_CHOICE), TaskSource)
+        self.motions = bus.publisher(key(cell, VIEWER_DEVICE, MOTION_CHOICE), MotionChoice)
 
     def estop(self, reason: str) -> None:
         logger.warning("e-stop: %s", reason)
@@ -206,6 +208,14 @@ class _Controls:
             )
         )
 
+    def choose_motion(self, name: str, motion: Mapping[str, Any], source: str) -> None:
+        logger.info("palette motion %r chosen by %s", name, source)
+        self.motions.put(
+            MotionChoice(
+                stamp=clock.now(), name=name, motion=json.dumps(dict(motion)), source=source
+            )
+        )
+
     def speed(self, value: float, source: str) -> None:
         logger.info("task speed %.2f from %s", value, source)
         self.commands.put(Command(stamp=clock.now(), action="speed", source=source, value=value))
@@ -224,6 +234,7 @@ def start_viewer(
     rate_hz: float = DEFAULT_RATE_HZ,
     draw_arm: bool = True,
     tasks: dict[str, Path] | None = None,
+    motions: dict[str, dict[str, Any]] | None = None,
 ) -> Viewer:
     """Serve the live view of `cell` at http://host:port.
 
@@ -237,6 +248,7 @@ def start_viewer(
     task: the task file whose path is drawn in the palette frame.
     draw_arm: False for a cell of rigs only (the rigs are drawn from their `rig_state`).
     tasks: the task files the operator may choose from (name: file); an uploaded SVG adds one.
+    motions: the palette programs the operator may choose from (name: [plotter].motion table).
     """
     arm = load_arm(robot)
     strokes = _task_strokes(task)
@@ -261,6 +273,8 @@ def start_viewer(
             on_speed=controls.speed,
             on_task=controls.choose_task,
             tasks=tasks or {},
+            on_motion=controls.choose_motion,
+            motions=motions or {},
         )
     except BaseException:
         for close in closers:

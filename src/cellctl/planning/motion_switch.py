@@ -1,0 +1,42 @@
+"""Changing the palette's program while it moves: the new program runs from its own start, and
+for `blend_s` after the change the pose is blended from where the old program would be to where
+the new one is (a smoothstep weight: position and velocity stay continuous), so the plotter's
+servo is never asked to jump."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+from cellctl.geometry import Array, interpolate_pose
+
+BLEND_S = 2.0  # [s] from the old program to the new
+
+
+class PoseProgram(Protocol):
+    def X_WP(self, t: float) -> Array: ...
+
+
+@dataclass(frozen=True)
+class SwitchedMotion:
+    """`before` until `at` [s], then `after` (run from its own t = 0) blended in over `blend_s`."""
+
+    before: PoseProgram
+    after: PoseProgram
+    at: float
+    blend_s: float = BLEND_S
+
+    @property
+    def turn_rate(self) -> float:
+        """[rad/s] the rotation stage's peak rate the programs ask for (0: neither turns)."""
+        return max(float(getattr(p, "turn_rate", 0.0)) for p in (self.before, self.after))
+
+    def X_WP(self, t: float) -> Array:
+        if t <= self.at:
+            return self.before.X_WP(t)
+        new = self.after.X_WP(t - self.at)
+        u = (t - self.at) / self.blend_s if self.blend_s > 0.0 else 1.0
+        if u >= 1.0:
+            return new
+        s = u * u * (3.0 - 2.0 * u)
+        return interpolate_pose(s, 0.0, self.before.X_WP(t), 1.0, new)
