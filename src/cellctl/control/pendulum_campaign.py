@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from cellctl.control.pendulum_common import wrap_angle
+from cellctl.control.pendulum_loop import LOOP_PERIOD
 from cellctl.control.pendulum_rig import RigSample, SimulatedRig
 from cellctl.control.pendulum_supervisor import Mode
 from cellctl.dynamics.cart_pole import CartPoleParams
@@ -35,6 +36,24 @@ THESIS_MSE = {  # section 10.2's table: (MSE_c [m²], MSE_p [rad²])
     "lqg": (4.120e-3, 14.00e-6),
     "smc": (1.811e-3, 16.29e-6),
 }
+RIG_STATE_NAMES = (
+    "t",  # [s] sim time since the campaign started (the rig's own clock with a driver)
+    "x",  # [m] cart, 0 at the rail's centre, + right (the truth when simulated)
+    "theta",  # [rad] pendulum from upright, unwrapped (π hanging)
+    "x_dot",  # [m/s]
+    "theta_dot",  # [rad/s]
+    "current",  # [A] commanded motor current (setpoint · 0.0056605)
+    "controller_index",  # 0 off, 1 swinging up, 2 stabilising (Mode)
+    "swing_up_index",  # index into SWING_UP_METHODS of the trial's swing-up
+    "stabiliser_index",  # index into STABILISER_METHODS of the trial's stabiliser
+    "x_meas",  # [m] the encoder reading
+    "theta_meas",  # [rad]
+    "theta_wrapped",  # [rad] θ_w in (−π, π] of the reading
+    "trial_index",  # 0-based trial of the campaign
+    "tip_mass",  # [kg] the trial's tip mass
+    "rail_length",  # [m] between the end stops (the rail is ±rail_length/2)
+    "rail_contact",  # 1 if the cart hit an end stop during the trial so far
+)
 CATCH_TARGET_S = 10.0  # issue 8: every swing-up catches within 10 s
 HOLD_TARGET_S = 30.0  # issue 8: every stabiliser holds ≥ 30 s
 
@@ -184,10 +203,45 @@ class Campaign:
         self.results: list[dict[str, Any]] = []
         self.trial: Trial | None = None
         self._next = 0
+        self.sim_time = 0.0  # [s] over every trial so far
+        self._latest: tuple[Trial, RigSample] | None = None
+        self._halted = False
 
     @property
     def done(self) -> bool:
-        return self.trial is None and self._next >= len(self._plan)
+        return self._halted or (self.trial is None and self._next >= len(self._plan))
+
+    def halt(self) -> None:
+        """Control off, current 0, no further trials (the trial under way is not reported)."""
+        if self.trial is not None:
+            self.trial.rig.enable(False)
+            self.trial.rig.plant.step(0.0)
+            self.trial = None
+        self._halted = True
+
+    def latest_values(self) -> tuple[float, ...] | None:
+        """The newest loop period as the values of RIG_STATE_NAMES, or None before the first."""
+        if self._latest is None:
+            return None
+        trial, s = self._latest
+        return (
+            self.sim_time,
+            s.truth.x,
+            s.truth.theta,
+            s.truth.x_dot,
+            s.truth.theta_dot,
+            s.out.current,
+            float(int(s.out.mode)),
+            float(SWING_UP_METHODS.index(trial.swing_up)),
+            float(STABILISER_METHODS.index(trial.stabiliser)),
+            s.x_meas,
+            s.theta_meas,
+            wrap_angle(s.theta_meas),
+            float(self.trial_index),
+            trial.rig.truth.tip_mass,
+            trial.rig.truth.rail_length,
+            1.0 if trial.contacts else 0.0,
+        )
 
     @property
     def trial_index(self) -> int:
@@ -210,12 +264,14 @@ class Campaign:
     def step(self) -> RigSample | None:
         """One loop period of the trial under way (starting the next if need be); None when
         the campaign is done."""
+        if self.done:
+            return None
         if self.trial is None:
-            if self._next >= len(self._plan):
-                return None
             self.trial = self._start()
         trial = self.trial
         sample = trial.step()
+        self.sim_time += LOOP_PERIOD
+        self._latest = (trial, sample)
         if self.on_sample is not None:
             self.on_sample(trial, sample)
         if trial.done:
