@@ -20,7 +20,7 @@ JUGGLER_NAMES = (
     "t,pan,tilt,cradle_x,cradle_y,cradle_z,ball_x,ball_y,ball_z,landing_x,landing_y,landing_z,"
     "in_flight"
 )
-PENDULUM_NAMES = "t,x,theta,controller"
+PENDULUM_NAMES = "t,x,theta,controller_index,stabiliser_index"
 
 
 def _juggler(t: float) -> RigState:
@@ -31,7 +31,7 @@ def _juggler(t: float) -> RigState:
 
 
 def _pendulum(t: float) -> RigState:
-    return RigState(stamp=10.0 + t, names=PENDULUM_NAMES, values=(t, 0.1 * t, math.pi * t, 1.0))
+    return RigState(stamp=10.0 + t, names=PENDULUM_NAMES, values=(t, 0.1 * t, math.pi * t, 2.0, 1.0))
 
 
 def _recording(path: Path) -> Path:
@@ -53,10 +53,13 @@ def test_a_recording_of_rigs_only_replays_and_the_scrubber_moves_them(tmp_path: 
     path = _recording(tmp_path / "rigs.mcap")
     with start_replay(path, port=free_port_block(1), draw_arm=False, playing=False) as viewer:
         deadline = time.monotonic() + 5.0
-        while len(viewer.scene.rigs.drawn) < 2 and time.monotonic() < deadline:
+        while time.monotonic() < deadline and (
+            len(viewer.scene.rigs.drawn) < 2 or not viewer.panels.rigs.content
+        ):
             time.sleep(0.05)
         assert set(viewer.scene.rigs.drawn) == {"juggler", "pendulum"}
         assert viewer.panels.rigs.content.count("**") == 4  # a line per rig
+        assert "**pendulum:** stabilising (lqg)" in viewer.panels.rigs.content
         source = viewer.source
         source.playhead.seek(0.4)
         high = source.picture(time.monotonic()).rigs

@@ -9,9 +9,9 @@ the robot base B (`RIG_ORIGINS`, beside the arm's table, facing it) and draws in
   (``ball_*``) and, while it flies (``in_flight`` > 0.5), its predicted landing point
   (``landing_*``); positions in the rig frame, z up, the pan axis through its origin.
 - pendulum (names with ``theta``): the rail along x, the cart at ``x`` and the pendulum at
-  ``theta`` (0 hanging down, positive counter-clockwise seen from −y), ``rail_length`` and
-  ``pole_length`` when published; ``controller`` (an index into the rig's documented list) is
-  shown in the panel.
+  ``theta`` (from upright, π hanging; `cellctl.control.pendulum_campaign.RIG_STATE_NAMES`),
+  ``rail_length`` and ``pole_length`` when published; the active controller
+  (``controller_index``: off, swinging up, stabilising; with the trial's method) in the panel.
 
 Nothing is drawn for a rig until its first state arrives.
 """
@@ -145,7 +145,7 @@ class PendulumDrawing:
             self._rail_drawn = rail
         cart = np.array([values["x"], 0.0, 0.0])
         theta, length = values["theta"], float(values.get("pole_length", POLE_LENGTH))
-        tip = cart + length * np.array([np.sin(theta), 0.0, -np.cos(theta)])
+        tip = cart + length * np.array([np.sin(theta), 0.0, np.cos(theta)])
         self.cart.position = cart
         self.pole.points = np.array([[cart, tip]])
         self.tip.position = tip
@@ -181,11 +181,31 @@ class RigScene:
             drawing.apply(values)
 
 
+CONTROLLERS = ("off", "swinging up", "stabilising")  # the pendulum's controller_index
+
+
+def _pendulum_controller(values: Mapping[str, float]) -> str:
+    from cellctl.control.pendulum_campaign import STABILISER_METHODS, SWING_UP_METHODS
+
+    index = int(values.get("controller_index", 0.0))
+    mode = CONTROLLERS[index] if 0 <= index < len(CONTROLLERS) else f"controller {index}"
+    methods = {1: ("swing_up_index", SWING_UP_METHODS), 2: ("stabiliser_index", STABILISER_METHODS)}
+    if index in methods and methods[index][0] in values:
+        name, known = methods[index]
+        k = int(values[name])
+        mode += f" ({known[k] if 0 <= k < len(known) else k})"
+    return mode
+
+
 def rig_line(device: str, values: Mapping[str, float]) -> str:
-    """The panel's line for one rig: its simulated time and its few scalar readings."""
-    shown = ", ".join(
+    """The panel's line for one rig: its simulated time, the active controller (pendulum) and
+    a few readings."""
+    parts = []
+    if rig_kind(values) == "pendulum":
+        parts.append(_pendulum_controller(values))
+    parts += [
         f"{name} {value:.3g}"
         for name, value in values.items()
-        if name in ("t", "throws", "caught", "controller", "x", "theta", "in_flight")
-    )
-    return f"**{device}:** {shown}"
+        if name in ("t", "throws", "caught", "x", "theta", "in_flight", "tip_mass")
+    ]
+    return f"**{device}:** {', '.join(parts)}"
