@@ -1,0 +1,70 @@
+"""A raw serial port on a POSIX tty, reading whole lines (the Fastrak driver's raw 8N1 setup)."""
+
+from __future__ import annotations
+
+import os
+import select
+
+from drivers.fastrak.serial_port import make_raw
+
+from .errors import PendulumArduinoError
+
+
+class LinePort:
+    def __init__(self, path: str, baud: int) -> None:
+        self.path = path
+        try:
+            self._fd: int | None = os.open(path, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
+        except OSError as e:
+            raise PendulumArduinoError(f"cannot open serial port {path!r}: {e.strerror}") from e
+        try:
+            if not os.isatty(self._fd):
+                raise PendulumArduinoError(f"{path!r} is not a serial port (not a tty)")
+            make_raw(self._fd, baud)
+        except BaseException:
+            os.close(self._fd)
+            self._fd = None
+            raise
+        self._buffer = bytearray()
+
+    def _require_fd(self) -> int:
+        if self._fd is None:
+            raise PendulumArduinoError(f"serial port {self.path!r} is closed")
+        return self._fd
+
+    def write_line(self, text: str) -> None:
+        data = memoryview((text + "\n").encode("ascii"))
+        fd = self._require_fd()
+        while data:
+            try:
+                n = os.write(fd, data)
+            except BlockingIOError:
+                select.select([], [fd], [], 0.1)
+                continue
+            except OSError as e:
+                raise PendulumArduinoError(f"write to {self.path!r} failed: {e.strerror}") from e
+            data = data[n:]
+
+    def read_lines(self, timeout: float) -> list[str]:
+        """Whole lines that have arrived (CR LF stripped), waiting up to `timeout` [s]."""
+        fd = self._require_fd()
+        ready, _, _ = select.select([fd], [], [], timeout)
+        if ready:
+            try:
+                chunk = os.read(fd, 65536)
+            except BlockingIOError:
+                chunk = b""
+            except OSError as e:
+                raise PendulumArduinoError(f"serial port {self.path!r} hung up") from e
+            self._buffer += chunk
+        lines = []
+        while (end := self._buffer.find(b"\n")) >= 0:
+            raw = bytes(self._buffer[:end]).rstrip(b"\r")
+            del self._buffer[: end + 1]
+            lines.append(raw.decode("ascii", "replace"))
+        return lines
+
+    def close(self) -> None:
+        if self._fd is not None:
+            fd, self._fd = self._fd, None
+            os.close(fd)

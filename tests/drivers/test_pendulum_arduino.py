@@ -1,0 +1,95 @@
+"""The pendulum rig's Arduino driver against its emulator on a real pseudo-terminal: the
+protocol's commands, the 5 ms log lines, malformed lines, and a swing-up and catch through it."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Iterator
+
+import pytest
+
+from cellctl.control.pendulum_campaign import CampaignSpec
+from drivers.pendulum_arduino import (
+    LogRecord,
+    PendulumArduinoDriver,
+    PendulumArduinoEmulator,
+    PendulumArduinoError,
+    PendulumProtocolError,
+    SerialCampaign,
+    format_log_line,
+    parse_log_line,
+)
+
+SPEED = 20.0  # the emulated loop runs this much faster than the wall clock
+
+
+@pytest.fixture
+def emulator() -> Iterator[PendulumArduinoEmulator]:
+    with PendulumArduinoEmulator(speed=SPEED) as emu:
+        yield emu
+
+
+def test_log_line_round_trip_and_malformed_lines_name_the_line() -> None:
+    r = LogRecord(12, 0.06, 0.4, 3.1, 0.4001, 3.1002, 0.05, -1.25, -417, 1)
+    back = parse_log_line(format_log_line(r).decode().rstrip("\r\n"))
+    assert back.k == 12 and back.setpoint == -417 and back.mode == 1
+    assert back.x == pytest.approx(0.4) and back.theta_dot_hat == pytest.approx(-1.25)
+    assert back.current == pytest.approx(-417 * 0.0056605)
+    bad = "D,12,60.0,400.000,3.10000,400.100,x,0.0500,-1.2500,-417,1"
+    with pytest.raises(PendulumProtocolError, match=r"'D,12,60.0.*thetahat_rad: 'x'") as info:
+        parse_log_line(bad)
+    assert info.value.line == bad
+    with pytest.raises(PendulumProtocolError, match="length: 3 fields"):
+        parse_log_line("D,1,2")
+    with pytest.raises(PendulumProtocolError, match="mode: 7"):
+        parse_log_line("D,1,5.0,0,3.14,0,3.14,0,0,0,7")
+
+
+def test_commands_are_answered_and_unknown_ones_refused(emulator: PendulumArduinoEmulator) -> None:
+    with PendulumArduinoDriver(emulator.port) as rig:
+        rig.select(swing_up="sign_based", stabiliser="smc")
+        rig.reset()
+        with pytest.raises(PendulumArduinoError, match="refused 'swup=9'"):
+            rig.command("swup=9")
+        with pytest.raises(PendulumArduinoError, match="choose from full_energy"):
+            rig.select(swing_up="bang")
+    assert emulator.commands[:3] == ["swup=3", "stab=3", "r"]
+    assert emulator.rig.supervisor.stabiliser.name == "smc"
+
+
+def test_logging_gives_a_line_every_loop_and_skips_malformed_ones(
+    emulator: PendulumArduinoEmulator,
+) -> None:
+    with PendulumArduinoDriver(emulator.port) as rig:
+        rig.reset()
+        rig.set_logging(True)
+        emulator.inject_garbage(2)
+        records: list[LogRecord] = []
+        while len(records) < 100:
+            records += rig.records(timeout=0.1)
+        ks = [r.k for r in records]
+        assert sum(b - a - 1 for a, b in itertools.pairwise(ks)) == 2  # the two bad lines
+        assert rig.malformed == 2
+        assert rig.last_error is not None and "D;" in rig.last_error.line
+        # at rest, hanging, reset at the left stop: x reads 0, θ reads π, control off
+        assert records[-1].x == 0.0 and records[-1].theta == pytest.approx(math.pi, abs=1e-5)
+        assert {r.mode for r in records} == {0} and {r.setpoint for r in records} == {0}
+        dt = [b.t - a.t for a, b in itertools.pairwise(records) if b.k - a.k == 1]
+        assert dt and max(dt) == pytest.approx(0.005, abs=1e-4)
+
+
+def test_a_swing_up_and_catch_through_the_serial_protocol(
+    emulator: PendulumArduinoEmulator,
+) -> None:
+    spec = CampaignSpec(swing_ups=("pendulum_energy",), stabilisers=(), tip_mass_changes=(0.0,))
+    results: list[dict[str, object]] = []
+    campaign = SerialCampaign(spec, emulator.port, results.append)
+    while not campaign.done:
+        campaign.step()
+    assert results[0]["swung_up"] is True
+    catch = results[0]["time_to_catch_s"]
+    assert isinstance(catch, float) and catch < 10.0
+    assert campaign.summary()["cases"]["nominal"]["swung_up"]["pendulum_energy"] is True
+    campaign.halt()
+    assert emulator.commands[-1] == "0"  # control off at the end
