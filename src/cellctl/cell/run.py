@@ -76,7 +76,8 @@ def run_cell(
     # A rig alone on a headless run steps its simulation as fast as the CPU allows; beside the
     # robot (which needs the cores to keep its 1 kHz) or under a viewer, in real time.
     rig_time_scale = 1.0 if cell.arm is not None or options.viewing else 0.0
-    phases = [("calibrated", True)]
+    first = "calibrated" if cell.arm is not None else "run"  # the recording's name says which
+    phases = [(first, True)]
     compare = (
         cell.compare_uncorrected
         if options.compare_uncorrected is None
@@ -90,7 +91,7 @@ def run_cell(
         if stop.is_set():
             break
         result = run_phase(
-            cell if name == "calibrated" else replace(cell, rigs={}),  # the rigs run once
+            cell if name == first else replace(cell, rigs={}),  # the rigs run once
             name,
             options.run_dir,
             use_correction=use_correction,
@@ -103,7 +104,7 @@ def run_cell(
         )
         traces[name] = result.trace
         figures = {"ended_by": result.ended_by, "exit_codes": result.exit_codes, **result.figures}
-        if name == "calibrated":
+        if name == first:
             report.update(figures)
         else:
             report[name] = figures

@@ -1,0 +1,76 @@
+"""Cells that hold rigs: the file's rig tables checked by each rig's own config before any
+process starts, and a rig's campaign run by the daemon as its own process, its report section
+read from the recording."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from tests.ports import free_port_block
+
+from cellctl.cell.config import load_cell
+from cellctl.errors import ConfigError
+
+ROOT = Path(__file__).resolve().parents[2]
+SHORT_CAMPAIGN = """
+[cell]
+name = "pendulum-short"
+
+[bus]
+port = {port}
+
+[pendulum]
+swing_ups = ["pendulum_energy"]
+stabilisers = ["lqg"]
+hold_s = 12.0
+tip_mass_changes = [0.0]
+"""
+
+
+def test_a_cell_of_rigs_only_has_no_robot(tmp_path: Path) -> None:
+    cell = load_cell(ROOT / "cells" / "pendulum.toml")
+    assert cell.devices == ("pendulum",) and cell.arm is None
+    with pytest.raises(ConfigError, match=r"pendulum\.toml: the cell has no robot"):
+        cell.task  # noqa: B018
+    with pytest.raises(ConfigError, match="holds no juggler rig"):
+        cell.with_rig_settings("juggler", throws=3)
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("[pendulum]\nhold = 3.0\n", r"\[pendulum\]: unknown key\(s\) hold"),
+        ("[pendulum]\nstabilisers = ['pd']\n", "'pd' unknown"),
+        ("[world]\nX_BW = { xyz_mm = [0, 0, 0] }\n[pendulum]\n", "world belong to a robot"),
+        ("[cell]\nname = 'empty'\n", "holds no device"),
+    ],
+)
+def test_a_bad_rig_table_is_refused_naming_it(tmp_path: Path, text: str, message: str) -> None:
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=message):
+        load_cell(path)
+
+
+def test_the_daemon_runs_a_rig_campaign_and_reports_it_from_the_recording(tmp_path: Path) -> None:
+    path = tmp_path / "short.toml"
+    path.write_text(SHORT_CAMPAIGN.format(port=free_port_block()))
+    report_path = tmp_path / "report.json"
+    command = [sys.executable, "-m", "cellctl", "run", str(path), "--headless"]
+    command += ["--report", str(report_path), "--run-dir", str(tmp_path), "--no-progress"]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=120, check=False)
+    assert done.returncode == 0, done.stdout + done.stderr
+    report = json.loads(report_path.read_text())
+    assert report["ended_by"] == "task done"
+    section = report["pendulum"]
+    assert section["summary_recorded"] and section["trials_recorded"] == 2
+    nominal = section["cases"]["nominal"]
+    assert nominal["swung_up"] == {"pendulum_energy": True}
+    assert nominal["time_to_catch_s"]["pendulum_energy"] < 10.0
+    assert nominal["held"] == {"lqg": True}
+    assert (tmp_path / "pendulum-short-run.mcap").exists()
+    assert "pendulum: rig pendulum, swung_up True" in done.stdout
