@@ -64,8 +64,10 @@ def test_logging_gives_a_line_every_loop_and_skips_malformed_ones(
     with PendulumArduinoDriver(emulator.port) as rig:
         rig.reset()
         rig.set_logging(True)
-        emulator.inject_garbage(2)
         records: list[LogRecord] = []
+        while not records:
+            records += rig.records(timeout=0.1)
+        emulator.inject_garbage(2)
         while len(records) < 100:
             records += rig.records(timeout=0.1)
         ks = [r.k for r in records]
