@@ -9,7 +9,9 @@ to zero there. Instead the solve is pulled towards the previous estimate with a 
 
 so a direction excited by much more than √ρ is the data's, and one excited by much less keeps
 what was learnt before. ρ = w·ridge², with `ridge` [rad] the RMS increment that counts as "some"
-excitation. The conditioning check is on DQ itself: its σ_max/σ_min and σ_min as an RMS
+excitation. With `set_prior(J)` the pull is towards a given Jacobian instead (a model's, carried
+along with the configuration): unexcited directions then follow the model, not a stale past
+estimate. The conditioning check is on DQ itself: its σ_max/σ_min and σ_min as an RMS
 increment, both reported; the estimate is `trusted` when they are within bounds.
 """
 
@@ -52,6 +54,16 @@ class WindowedJacobian(JacobianEstimator):
         self.ridge = float(ridge)  # [rad]
         self._dq: deque[Array] = deque(maxlen=window)
         self._df: deque[Array] = deque(maxlen=window)
+        self._prior: Array | None = None
+
+    def set_prior(self, J_prior: Array | None) -> None:
+        """Regularise towards J_prior (m, n) from the next increment on; None: the previous
+        estimate."""
+        if J_prior is not None and np.shape(J_prior) != (self.m, self.n):
+            raise JacobianEstimateError(
+                f"prior must be ({self.m}, {self.n}), got {np.shape(J_prior)}"
+            )
+        self._prior = None if J_prior is None else np.array(J_prior, dtype=float)
 
     def _fold(self, dq: Array, df: Array) -> None:
         self._dq.append(dq)
@@ -59,7 +71,8 @@ class WindowedJacobian(JacobianEstimator):
         DQ, DF = np.array(self._dq).T, np.array(self._df).T  # (n, w), (m, w)
         rho = len(self._dq) * self.ridge**2
         lhs = DQ @ DQ.T + rho * np.eye(self.n)
-        rhs = DF @ DQ.T + rho * self._J
+        prior = self._J if self._prior is None else self._prior
+        rhs = DF @ DQ.T + rho * prior
         # lhs is symmetric positive definite (ρ > 0) or at worst singular (ρ = 0, too few
         # increments): lstsq then gives the minimum-norm J, DF·DQ⁺ itself.
         self._J = np.linalg.lstsq(lhs, rhs.T, rcond=None)[0].T

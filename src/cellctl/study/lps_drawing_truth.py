@@ -76,7 +76,8 @@ class TruthArm:
         qa = np.asarray(q, dtype=float)
         if qa.shape[-1:] != (5,):
             raise ValueError(f"q must be (5,) or (N, 5) joint angles [rad], got {qa.shape}")
-        return np.atleast_2d(qa) + self._offset
+        shifted: Array = np.atleast_2d(qa) + self._offset
+        return shifted
 
     def X_BT(self, q: ArrayLike) -> Array:
         """The true tool pose (4, 4) [m] for encoder angles q (5,), or (N, 4, 4) for (N, 5)."""
