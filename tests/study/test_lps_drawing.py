@@ -1,0 +1,117 @@
+"""The LPS drawing study: both runs on a shortened task, the cell file's schema, the entry point."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from cellctl.errors import ConfigError
+from cellctl.study.lps_drawing import LpsDrawingSetup, run_setup
+from cellctl.study.lps_drawing_config import parse_lps_drawing
+from cellctl.study.lps_drawing_run import CELLS_DIR, load_cell_tables, run_lps_drawing
+from cellctl.study.lps_drawing_truth import Miscalibration
+
+CELL = CELLS_DIR / "lps-drawing.toml"
+SHORT = 1.6  # [s] of task time: the approach and the first 1.1 s of the ellipse
+
+
+@pytest.fixture(scope="module")
+def short_run() -> dict[str, Any]:
+    tables = load_cell_tables(CELL)
+    tables["cell"]["duration_s"] = SHORT
+    return run_lps_drawing(tables, base_dir=CELL.parent, source=str(CELL), traces=True)
+
+
+def test_sensor_based_control_beats_the_miscalibrated_model(short_run: dict[str, Any]) -> None:
+    r = short_run
+    assert r["sensor_based_rms_mm"] <= 0.3
+    assert r["model_based_rms_mm"] > 3 * r["sensor_based_rms_mm"]
+    assert r["force_rms_n"] <= 0.2
+    # The model presses its commanded depth at the wrong height: millimetres off, newtons off.
+    assert r["model_based_force_rms_n"] > 1.0
+    assert r["sensor_based_contact_fraction"] == 1.0
+    assert r["jacobian_error_max_after_1s"] <= 0.05
+    assert all(r["targets"].values()), r["targets"]
+
+
+def test_the_jacobian_starts_unknown_and_is_learnt(short_run: dict[str, Any]) -> None:
+    s = short_run["traces"]["sensor"]
+    t, e = s["jacobian_t"], s["jacobian_error"]
+    assert e[0] == pytest.approx(1.0)  # it starts from zero: nothing known
+    assert e[t >= 1.0].max() <= 0.05
+
+
+def test_model_based_is_accurate_on_a_calibrated_arm() -> None:
+    """Without the miscalibration the model-based mapping draws well: its error in the study is
+    the miscalibration's, not the mapping's."""
+    tables = load_cell_tables(CELL)
+    tables["cell"]["duration_s"] = SHORT
+    tables["miscalibration"] = {
+        "a2_mm": 0.0,
+        "a3_mm": 0.0,
+        "d5_mm": 0.0,
+        "joint_offset_deg": [0.0] * 5,
+    }
+    setup = parse_lps_drawing(tables, source=str(CELL), base_dir=CELL.parent)
+    assert setup.world.miscalibration == Miscalibration(0.0, 0.0, 0.0, 0.0, (0.0,) * 5)
+    r = run_setup(setup)["report"]
+    assert r["model_based_rms_mm"] < 0.3
+    # k̂ = 800 N/m against the true 1000: the model presses 1.25 mm, 1.25 N.
+    assert r["model_based_force_rms_n"] == pytest.approx(0.25, abs=0.1)
+
+
+def test_the_report_is_json_and_repeatable() -> None:
+    tables = load_cell_tables(CELL)
+    tables["cell"]["duration_s"] = 0.8
+    a = run_lps_drawing(tables, base_dir=CELL.parent)
+    b = run_lps_drawing(tables, base_dir=CELL.parent)
+    json.dumps(a)
+    a.pop("wall_s"), b.pop("wall_s")
+    assert a == b
+
+
+def test_the_cell_file_parses_to_its_documented_values() -> None:
+    setup = parse_lps_drawing(load_cell_tables(CELL), base_dir=CELL.parent)
+    m = setup.world.miscalibration
+    assert (m.a2, m.a3, m.d5) == pytest.approx((0.003, -0.002, 0.002))
+    assert m.joint_offset[1] == pytest.approx(math.radians(0.5))
+    X_BS = setup.world.X_BS
+    assert X_BS[:3, 3] == pytest.approx([0.30, -0.45, 0.60])
+    assert math.atan2(X_BS[1, 0], X_BS[0, 0]) == pytest.approx(math.radians(35.0))
+    assert setup.world.motion.kind == "arc"
+    assert setup.world.motion.turn_amplitude == pytest.approx(math.radians(15.0))
+    assert setup.world.tip_lps.noise_m == pytest.approx(0.03e-3)
+    assert setup.world.palette_lps.noise_point_m == pytest.approx(0.03e-3)
+    assert setup.servo.stiffness_estimate == 800.0
+    assert Path(setup.task).is_file()
+    # An empty file is the defaults.
+    defaults = parse_lps_drawing({})
+    assert defaults.estimator == LpsDrawingSetup().estimator
+    np.testing.assert_allclose(defaults.world.X_BS, LpsDrawingSetup().world.X_BS)
+
+
+@pytest.mark.parametrize(
+    ("tables", "match"),
+    [
+        ({"servos": {}}, r"unknown table.*servos.*valid: cell"),
+        ({"servo": {"gain": 1.0}}, r"\[servo\] gain: unknown key; valid: .*position_gain"),
+        ({"estimator": {"kind": "kalman"}}, r"estimator kind 'kalman'; valid: windowed\+model"),
+        ({"plotter": {"motion": {"kind": "spin"}}}, r"\[plotter.motion\] kind: 'spin'; valid"),
+        ({"lps": {"rate_hz": "fast"}}, r"\[lps\] rate_hz: expected a number"),
+        ({"world": {"X_BS": {"xyz": [0, 0, 0]}}}, r"\[world.X_BS\] xyz: unknown key"),
+        (
+            {"miscalibration": {"joint_offset_deg": [0.5]}},
+            r"joint_offset_deg: expected a list of 5",
+        ),
+        ({"lps": {"rate_hz": 300.0}}, r"must divide the servo rate"),
+        ({"contact": {"stiffness": -1.0}}, r"ContactSpec.stiffness"),
+    ],
+)
+def test_bad_cell_tables_are_named(tables: dict[str, Any], match: str) -> None:
+    with pytest.raises(ConfigError, match=match):
+        parse_lps_drawing(tables, source="x.toml")
