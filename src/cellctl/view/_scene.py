@@ -67,6 +67,10 @@ class CellScene:
         # No shadows: they double the browser's rendering work for nothing a person needs here
         # (and on a machine without a GPU the browser's renderer competes with the servo).
         scene.configure_default_lights(cast_shadow=False)
+        # No environment map either: prefiltering its HDR image was most of the first frame's
+        # time in a browser without a GPU (7 s → 1.4 s from the page's load to the arm drawn,
+        # headless chromium on SwiftShader); the default lights alone light the solids.
+        scene.configure_environment_map(None)
         scene.add_grid("/floor", width=1.2, height=1.2, cell_size=0.1, position=(0.2, 0.0, 0.0))
         scene.add_frame("/B", axes_length=0.1, axes_radius=0.003)
         if X_BW is not None:
