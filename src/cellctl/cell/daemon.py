@@ -292,8 +292,7 @@ def _supervise(
                 held = (PAUSED, OPERATOR_STOP) if keep_up else (PAUSED,)
                 if reason not in held and asked_stop is None:
                     return f"safety stop: {reason}"
-                # paused by an operator: the run goes on until resumed, stopped or out of time
-                robot_at_rest = reason not in held or asked_stop is not None
+                # held by an operator: the run goes on until resumed, stopped or out of time
             if has_arm and mode != "done" and not processes["robot"].alive():
                 return f"robot process exited ({processes['robot'].process.returncode})"
             if asked_stop is None:
