@@ -115,3 +115,25 @@ def test_the_cell_file_parses_to_its_documented_values() -> None:
 def test_bad_cell_tables_are_named(tables: dict[str, Any], match: str) -> None:
     with pytest.raises(ConfigError, match=match):
         parse_lps_drawing(tables, source="x.toml")
+
+
+def test_the_figure_is_drawn(short_run: dict[str, Any], tmp_path: Path) -> None:
+    from cellctl.study.lps_drawing_plot import plot_lps_drawing
+
+    out = tmp_path / "sensor-control.png"
+    plot_lps_drawing(short_run["traces"], short_run, out)
+    assert out.stat().st_size > 30_000
+
+
+def test_the_command_writes_its_report_and_names_bad_files(tmp_path: Path) -> None:
+    from cellctl.study.lps_drawing_run import main
+
+    text = CELL.read_text(encoding="utf-8").replace("settle_s = 0.0", "duration_s = 0.8")
+    cell = tmp_path / "short.toml"
+    cell.write_text(text.replace('"tasks/ellipse.toml"', f'"{CELL.parent / "tasks/ellipse.toml"}"'))
+    report = tmp_path / "R.json"
+    assert main([str(cell), "--report", str(report), "--quiet"]) == 0
+    assert json.loads(report.read_text())["sensor_based_rms_mm"] < 0.3
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[servo]\nforce = 1\n")
+    assert main([str(bad), "--quiet"]) == 2

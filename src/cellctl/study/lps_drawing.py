@@ -18,7 +18,9 @@ estimated Jacobian — in one process on a virtual clock, deterministic for its 
 
 Figures, over the pen-down part of the task after `settle_s` from the first touch-down:
 `*_rms_mm` is the pen tip's in-plane distance from the path in the true palette frame (the
-ink), `force_rms_n` the true contact force's RMS deviation from the setpoint, and the Jacobian's
+ink), `model_based_rms_3d_mm` the model run's distance from the point it commands (the path
+pressed f*/k̂ into the paper; height included, where most of the miscalibration shows),
+`force_rms_n` the true contact force's RMS deviation from the setpoint, and the Jacobian's
 relative Frobenius error against the truth arm's R_SB·J_true(q) at every LPS sample.
 """
 
@@ -152,9 +154,11 @@ def _figures(trace: dict[str, Series], setpoint: float, settle: float) -> dict[s
             f"no pen-down time after the {settle} s settle: lengthen duration_s or shorten settle_s"
         )
     e = np.linalg.norm((trace["tip_P"] - trace["path_P"])[keep, :2], axis=1) * 1e3
+    e3 = np.linalg.norm((trace["tip_P"] - trace["path_P"])[keep], axis=1) * 1e3
     f = trace["force"][keep]
     return {
         "rms_mm": float(np.sqrt(np.mean(e**2))),
+        "rms_3d_mm": float(np.sqrt(np.mean(e3**2))),
         "max_mm": float(e.max()),
         "force_rms_n": float(np.sqrt(np.mean((f - setpoint) ** 2))),
         "force_max_n": float(np.abs(f - setpoint).max()),
@@ -311,6 +315,7 @@ def run_setup(setup: LpsDrawingSetup, progress: Progress | None = None) -> dict[
     report: dict[str, Any] = {
         "model_based_rms_mm": fm["rms_mm"],
         "model_based_max_mm": fm["max_mm"],
+        "model_based_rms_3d_mm": fm["rms_3d_mm"],  # against the pressed target, height included
         "model_based_force_rms_n": fm["force_rms_n"],
         "model_based_contact_fraction": fm["contact_fraction"],
         "sensor_based_rms_mm": fs["rms_mm"],
