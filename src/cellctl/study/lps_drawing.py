@@ -2,8 +2,9 @@
 twice — with the fixtureless cell's model-based mapping, and with sensor-based control on an
 estimated Jacobian — in one process on a virtual clock, deterministic for its seeds.
 
-    result = run_lps_drawing(load_cell_tables("cells/lps-drawing.toml"))
-    result["model_based_rms_mm"], result["sensor_based_rms_mm"], result["force_rms_n"]
+    result = run_setup(LpsDrawingSetup())          # or, from the cell file's tables:
+    report = lps_drawing_run.run_lps_drawing(load_cell_tables(Path("cells/lps-drawing.toml")))
+    report["model_based_rms_mm"], report["sensor_based_rms_mm"], report["force_rms_n"]
 
 (a) model-based: the palette pose is known exactly (the true X_BP(t), better than any tracker),
     the task point is carried into B and through the model's analytic IK into ruckig and the PD
@@ -31,6 +32,7 @@ import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -45,9 +47,9 @@ from cellctl.estimation.jacobian_window import WindowedJacobian
 from cellctl.estimation.palette import PaletteEstimator
 from cellctl.geometry import Array, inverse, pitch_roll_target
 from cellctl.planning.joint_targets import JointTargets
-from cellctl.robots import Arm, load_arm
+from cellctl.robots import ROBOTS_DIR, Arm, load_arm
 from cellctl.study.lps_drawing_world import World, WorldSpec
-from cellctl.tasks import TimedPath
+from cellctl.tasks import TimedPath, load_task
 
 ESTIMATORS = ("windowed+model", "windowed", "rls", "broyden", "analytic")
 Progress = Callable[[str, float], None]  # (phase, fraction done in [0, 1])
@@ -93,7 +95,7 @@ class LpsDrawingSetup:
     estimator: EstimatorSpec = field(default_factory=EstimatorSpec)
     exploration: Exploration = field(default_factory=Exploration)
     robot: str = "crs-a255"
-    task: str = "cells/tasks/ellipse.toml"
+    task: str = str(ROBOTS_DIR.parent / "cells" / "tasks" / "ellipse.toml")  # the seed ellipse
     start_s: float = 1.5  # [s] the task clock starts here (both runs: the same palette phase)
     settle_s: float = 0.0  # [s] after the first touch-down, excluded from the figures (0: none)
     duration_s: float | None = None  # [s] of task time; None: the whole task
@@ -294,10 +296,6 @@ def run_sensor_based(
 
 def run_setup(setup: LpsDrawingSetup, progress: Progress | None = None) -> dict[str, Any]:
     """Both runs on one setup; the report's figures and the traces for plotting."""
-    from pathlib import Path
-
-    from cellctl.tasks import load_task
-
     arm = load_arm(setup.robot)
     path = load_task(Path(setup.task)).timed()
     duration = path.duration if setup.duration_s is None else min(setup.duration_s, path.duration)

@@ -155,7 +155,7 @@ def _parse(
 ) -> LpsDrawingSetup:
     cell = _Table(source, data, "cell")
     cell.only(("name", "task", "robot", "start_s", "settle_s", "duration_s"))
-    task = cell.text("task", "tasks/ellipse.toml")
+    task = cell.text("task", base.task)  # absent: the seed ellipse in the repository's cells/
     if base_dir is not None and not Path(task).is_absolute():
         task = str(base_dir / task)
     duration = cell.number("duration_s", math.nan)
