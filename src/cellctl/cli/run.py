@@ -2,6 +2,11 @@
 
     cellctl run cells/fixtureless.toml --headless --report r.json
     cellctl run cells/juggler.toml --headless --throws 200 --throw forward --report r.json
+    cellctl run cells/lps-drawing.toml --report r.json --plot r.png   # an in-process study cell
+
+A cell file whose [cell] names a `study` is run in-process on a virtual clock (deterministic,
+faster than real time) instead of as device processes: `lps-drawing`, the sensor-based control
+comparison (`cellctl.study.lps_drawing_run`).
 
 Exit codes: 0 the task ran to its end; 1 the run ended otherwise (a safety stop, the duration,
 Ctrl-C); 2 the cell or its task was refused before any motion.
@@ -14,11 +19,15 @@ import logging
 import signal
 import sys
 import threading
+import tomllib
 from pathlib import Path
 from typing import Any
 
+from tqdm import tqdm
+
 from cellctl.cell.config import CellFile, load_cell
-from cellctl.cell.run import RunOptions, run_cell
+from cellctl.cell.run import RunOptions, run_cell, write_report
+from cellctl.errors import ConfigError
 
 
 def register(sub: Any) -> None:
@@ -50,6 +59,9 @@ def register(sub: Any) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     logging.basicConfig(level=logging.INFO, format="cellctl: %(message)s")
+    study = _study_of(args.cell)
+    if study is not None:
+        return _run_study(args, study)
     cell = load_cell(args.cell)
     if args.task is not None:
         cell = cell.with_task(args.task.resolve())
@@ -78,6 +90,65 @@ def _run(args: argparse.Namespace) -> int:
             viewer.close()
     _summary(report)
     return 0 if report.get("ended_by") == "task done" else 1
+
+
+STUDIES = ("lps-drawing",)  # cell files run in-process ([cell].study)
+_PROCESS_ONLY = ("view", "duration", "task", "port", "throws", "throw", "compare_uncorrected")
+
+
+def _study_of(path: Path) -> str | None:
+    """The in-process study a cell file names in [cell].study, or None (a cell of devices)."""
+    try:
+        data = tomllib.loads(path.read_text())
+    except (OSError, tomllib.TOMLDecodeError):
+        return None  # load_cell names the problem
+    cell = data.get("cell", {})
+    study = cell.get("study") if isinstance(cell, dict) else None
+    if study is not None and study not in STUDIES:
+        raise ConfigError(f"{path} [cell].study: {study!r}; known: {', '.join(STUDIES)}")
+    return study if isinstance(study, str) else None
+
+
+def _run_study(args: argparse.Namespace, study: str) -> int:
+    """The lps-drawing comparison: both runs in-process, the report and the plot."""
+    from cellctl.study.lps_drawing_run import load_cell_tables, run_lps_drawing
+
+    given = [name for name in _PROCESS_ONLY if getattr(args, name) not in (None, False)]
+    if given:
+        options = ", ".join(f"--{n.replace('_', '-')}" for n in given)
+        raise ConfigError(f"{args.cell}: a {study} study runs in-process; {options} do not apply")
+    bar = tqdm(total=100, unit="%", disable=args.no_progress or not sys.stderr.isatty())
+
+    def progress(phase: str, fraction: float) -> None:
+        bar.set_description(phase)
+        bar.n = round(100 * fraction)
+        bar.refresh()
+
+    try:
+        report = run_lps_drawing(
+            load_cell_tables(args.cell),
+            progress,
+            base_dir=args.cell.resolve().parent,
+            source=str(args.cell),
+            traces=args.plot is not None,
+        )
+    finally:
+        bar.close()
+    traces = report.pop("traces", None)
+    if args.plot is not None and traces is not None:
+        from cellctl.study.lps_drawing_plot import plot_lps_drawing
+
+        plot_lps_drawing(traces, report, args.plot)
+        report["plot"] = str(args.plot)
+    if args.report is not None:
+        write_report(report, args.report)
+    print(
+        f"{args.cell.stem}: model-based {report['model_based_rms_mm']:.3f} mm RMS, "
+        f"sensor-based {report['sensor_based_rms_mm']:.3f} mm RMS, pen force "
+        f"{report['force_rms_n']:.3f} N RMS off its set-point, Jacobian within "
+        f"{100 * report['jacobian_error_max_after_1s']:.1f} % after 1 s"
+    )
+    return 0 if all(report.get("targets", {}).values()) else 1
 
 
 def _start_viewer(cell: CellFile, port: int) -> Any:
