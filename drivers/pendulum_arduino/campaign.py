@@ -151,7 +151,7 @@ class SerialCampaign:
         if r is None:
             return None
         h = self.params.half_rail
-        kind = self._plan[max(0, self.trial_index)]
+        kind = self._plan[min(max(0, self.trial_index), len(self._plan) - 1)]  # done: the last
         return (
             self.sim_time, r.x - h, r.theta, r.x_dot_hat, r.theta_dot_hat, r.current,
             float(r.mode), float(SWING_UP_METHODS.index(kind[1])),

@@ -12,7 +12,6 @@ left stop, the pendulum hanging — as the operator does by hand before each tes
 
 from __future__ import annotations
 
-import contextlib
 import os
 import select
 import threading
@@ -31,6 +30,7 @@ from .protocol import (
     format_log_line,
 )
 
+OUTPUT_QUEUE = 65536  # [bytes] unsent output kept (some 4 s of log lines at the real pace)
 _SWING_UPS = {str(v): k for k, v in SWING_UP_CODES.items()}
 _STABILISERS = {str(v): k for k, v in STABILISER_CODES.items()}
 
@@ -65,6 +65,8 @@ class PendulumArduinoEmulator:
         self._thread: threading.Thread | None = None
         self._failure: BaseException | None = None
         self._input = bytearray()
+        self._output = bytearray()  # sent as the pty takes it
+        self.lines_dropped = 0  # lines that found the output queue full
 
     def __enter__(self) -> PendulumArduinoEmulator:
         self._thread = threading.Thread(target=self._run, name="pendulum-emulator", daemon=True)
@@ -100,6 +102,7 @@ class PendulumArduinoEmulator:
                 )
                 if ready:
                     self._receive()
+                self._flush()
                 if time.monotonic() >= due:
                     self._loop()
         except BaseException as e:  # surfaced by close()
@@ -120,8 +123,23 @@ class PendulumArduinoEmulator:
         self._write((text + "\r\n").encode("ascii", "replace"))
 
     def _write(self, data: bytes) -> None:
-        with contextlib.suppress(BlockingIOError):  # nobody reads: lost, as on the real port
-            os.write(self._master, data)
+        """Queue one whole line and send what the pty takes. A line that does not fit in the
+        queue is dropped whole (counted in `lines_dropped`): a host that stops reading loses
+        lines, never half of one, so a reply cannot be spliced into a torn log line."""
+        if len(self._output) + len(data) <= OUTPUT_QUEUE:
+            self._output += data
+        else:
+            self.lines_dropped += 1
+        self._flush()
+
+    def _flush(self) -> None:
+        if not self._output:
+            return
+        try:
+            n = os.write(self._master, self._output)
+        except BlockingIOError:
+            return
+        del self._output[:n]
 
     def _execute(self, command: str) -> None:
         self.commands.append(command)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import time
 from collections.abc import Iterator
 
 import pytest
@@ -95,3 +96,19 @@ def test_a_swing_up_and_catch_through_the_serial_protocol(
     assert campaign.summary()["cases"]["nominal"]["swung_up"]["pendulum_energy"] is True
     campaign.halt()
     assert emulator.commands[-1] == "0"  # control off at the end
+
+
+def test_a_host_that_stops_reading_loses_whole_lines_and_still_gets_its_replies(
+    emulator: PendulumArduinoEmulator,
+) -> None:
+    with PendulumArduinoDriver(emulator.port) as rig:
+        rig.set_logging(True)
+        deadline = time.monotonic() + 10.0
+        while emulator.lines_dropped == 0 and time.monotonic() < deadline:
+            time.sleep(0.05)  # not reading: the pty fills, then the emulator's queue
+        assert emulator.lines_dropped > 0
+        rig.records()
+        rig.reset()  # its reply comes through behind the queued lines
+        records = rig.records(timeout=0.1)
+        assert rig.malformed == 0, rig.last_error  # no line torn or spliced
+        assert records and all(b.k > a.k for a, b in itertools.pairwise(records))

@@ -1,5 +1,6 @@
 """The pendulum device as a real process on Zenoh: a short campaign at time_scale 0 reports one
-event per trial and then the summary, and exits 0 by itself; a stop command ends it early."""
+event per trial and then the summary, and exits 0 by itself; a stop command ends it early; with
+the Arduino driver, the same campaign runs over a pseudo-terminal on the rig's emulator."""
 
 from __future__ import annotations
 
@@ -16,8 +17,10 @@ from cellctl.bus.keys import key
 from cellctl.bus.messages import RigEvent, RigState
 from cellctl.devices.pendulum import NAMES, PendulumDeviceConfig
 from cellctl.errors import ConfigError
+from drivers.pendulum_arduino import PendulumArduinoEmulator
 
 CELL = "lab"
+EMULATOR_SPEED = 10.0  # the emulated rig's loop this much faster than the wall clock
 
 
 def run_device(
@@ -93,3 +96,31 @@ def test_config_refuses_unknown_keys_and_bad_values() -> None:
         PendulumDeviceConfig.from_mapping({"driver": "pendulum_arduino"}, "pendulum")
     with pytest.raises(ConfigError, match="time_scale"):
         PendulumDeviceConfig.from_mapping({"time_scale": -1}, "pendulum")
+
+
+def test_the_device_runs_its_campaign_through_the_serial_driver_and_exits() -> None:
+    with PendulumArduinoEmulator(speed=EMULATOR_SPEED) as emulator:
+        config = {
+            "driver": "pendulum_arduino",
+            "port": emulator.port,
+            "swing_ups": ["pendulum_energy"],
+            "stabilisers": ["lqg"],
+            "hold_s": 11.0,
+            "tip_mass_changes": [0.0],
+        }
+        events, states, code, log = run_device(config)
+        commands = list(emulator.commands)
+    assert code == 0, log
+    assert [e.event for e in events] == ["swing_up", "stabilise", "summary"], log
+    summary = json.loads(events[-1].detail)
+    assert summary["driver"] == "pendulum_arduino"
+    nominal = summary["cases"]["nominal"]
+    assert nominal["swung_up"]["pendulum_energy"] is True
+    assert nominal["time_to_catch_s"]["pendulum_energy"] < 10.0
+    assert nominal["held"]["lqg"] is True and nominal["mse_angle_rad"]["lqg"] is not None
+    assert not nominal["rail_contact"]["stabilise:lqg"]
+    # what crossed the serial line: each trial's set-up, and control off at the end
+    assert commands.count("r") == 2 and commands.count("swup=2") == 2 and "stab=2" in commands
+    assert commands[-1] == "0"
+    assert states and states[-1].names == NAMES
+    assert max(s.values[6] for s in states) == 2.0  # rig_state saw the stabiliser active

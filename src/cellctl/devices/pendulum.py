@@ -5,7 +5,9 @@ Simulated (``driver = ""``): the rig and its firmware in-process (`cellctl.contr
 pendulum_campaign`), paced at `time_scale` sim seconds per wall second; 0 runs as fast as the CPU
 allows, each update stepping the sim for about 70 % of the period's wall time. With
 ``driver = "pendulum_arduino"`` and a `port`, the same trials run on a real rig (or its emulator)
-through its serial protocol; the tip mass is whatever is mounted, so only the nominal case runs.
+through its serial protocol, at the rig's own pace (`time_scale` does not apply: the device
+takes every log line each period); the tip mass is whatever is mounted, so only the nominal case
+runs. The port is closed once the summary is out.
 
 Streams (keys ``cellctl/<cell>/<name>/<stream>``, stamps on the cell clock):
 - ``rig_state`` (RigState) at `publish_hz` wall: the quantities of `RIG_STATE_NAMES`
@@ -49,7 +51,7 @@ PERIOD = 0.02  # [s] wall
 @dataclass(frozen=True, kw_only=True)
 class PendulumDeviceConfig:
     name: str = "pendulum"
-    time_scale: float = 1.0  # sim s per wall s; 0: as fast as the CPU allows
+    time_scale: float = 1.0  # sim s per wall s; 0: as fast as the CPU allows; not with a driver
     swing_ups: tuple[str, ...] = SWING_UP_METHODS
     stabilisers: tuple[str, ...] = STABILISER_METHODS
     hold_s: float = 30.0  # [s] each stabiliser is held after its catch
@@ -166,11 +168,14 @@ class PendulumDevice:
         if self.campaign.done:
             self._publish_state(now)
             self._emit(now, "summary", self.campaign.summary())
-            self._finished = True
+            self.campaign.halt()  # control off and, with a driver, its port closed
+            self._stopped = self._finished = True
 
     def _advance(self, now: float) -> None:
         campaign = self.campaign
-        if self.config.time_scale > 0.0:
+        # With a driver the rig's own loop sets the pace: take everything it has sent each
+        # period (a host that reads only when a sim clock says so lets the port overflow).
+        if self.config.time_scale > 0.0 and not self.config.driver:
             target = (now - self._t0) * self.config.time_scale  # [s] of sim wanted by now
             while not campaign.done and self._sim_time() < target:
                 campaign.step()
