@@ -24,7 +24,8 @@ from cellctl.dynamics.juggler.geometry import ArmGeometry
 from cellctl.geometry import Array
 from cellctl.planning.juggler.release import ball_at_release
 
-FIT_SAMPLES = 15  # samples of tracking error before the release fitted by a line
+FIT_SAMPLES = 80  # samples (80 ms) of tracking error before the release fitted by a line: the
+# encoder counts average out (15 samples left a 0.6 % speed error, 2 cm of a forward landing)
 
 
 class CatchEstimate(NamedTuple):
