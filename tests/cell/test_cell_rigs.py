@@ -74,3 +74,26 @@ def test_the_daemon_runs_a_rig_campaign_and_reports_it_from_the_recording(tmp_pa
     assert nominal["held"] == {"lqg": True}
     assert (tmp_path / "pendulum-short-run.mcap").exists()
     assert "pendulum: rig pendulum, swung_up True" in done.stdout
+
+
+def test_throws_and_throw_on_the_command_line_set_the_juggler(tmp_path: Path) -> None:
+    path = tmp_path / "juggler.toml"
+    text = (ROOT / "cells" / "juggler.toml").read_text()
+    path.write_text(text.replace("port = 7477", f"port = {free_port_block()}"))
+    report_path = tmp_path / "report.json"
+    command = [sys.executable, "-m", "cellctl", "run", str(path), "--headless", "--throws", "2"]
+    command += ["--throw", "forward", "--report", str(report_path), "--run-dir", str(tmp_path)]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=120, check=False)
+    assert done.returncode == 0, done.stdout + done.stderr
+    section = json.loads(report_path.read_text())["juggler"]
+    assert (section["throw"], section["throws"], section["trials_recorded"]) == ("forward", 2, 2)
+    assert 0.0 <= section["catch_rate"] <= 1.0 and section["summary_recorded"]
+
+
+def test_throws_on_a_cell_without_a_juggler_is_refused(tmp_path: Path) -> None:
+    command = [sys.executable, "-m", "cellctl", "run", str(ROOT / "cells" / "pendulum.toml")]
+    done = subprocess.run(
+        [*command, "--throws", "3"], capture_output=True, text=True, timeout=60, check=False
+    )
+    assert done.returncode == 2
+    assert "holds no juggler rig (rigs: pendulum)" in done.stderr
