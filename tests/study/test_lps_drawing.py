@@ -30,7 +30,11 @@ def short_run() -> dict[str, Any]:
 def test_sensor_based_control_beats_the_miscalibrated_model(short_run: dict[str, Any]) -> None:
     r = short_run
     assert r["sensor_based_rms_mm"] <= 0.3
-    assert r["model_based_rms_mm"] > 3 * r["sensor_based_rms_mm"]
+    # The cell's waist and shoulder zeros put the model's ink millimetres off in the plane (about
+    # 3 mm; the issue's shoulder-only example gives 0.8 mm on this short task).
+    assert r["model_based_rms_mm"] >= 2.0
+    assert r["model_based_rms_3d_mm"] > r["model_based_rms_mm"]
+    assert r["model_based_rms_mm"] > 10 * r["sensor_based_rms_mm"]
     assert r["force_rms_n"] <= 0.2
     # The model presses its commanded depth at the wrong height: millimetres off, newtons off.
     assert r["model_based_force_rms_n"] > 1.0
@@ -79,7 +83,9 @@ def test_the_cell_file_parses_to_its_documented_values() -> None:
     setup = parse_lps_drawing(load_cell_tables(CELL), base_dir=CELL.parent)
     m = setup.world.miscalibration
     assert (m.a2, m.a3, m.d5) == pytest.approx((0.003, -0.002, 0.002))
-    assert m.joint_offset[1] == pytest.approx(math.radians(0.5))
+    # The waist's and the shoulder's encoder zeros, 0.5° each.
+    assert m.joint_offset == pytest.approx((math.radians(0.5),) * 2 + (0.0,) * 3)
+    assert load_cell_tables(CELL)["cell"]["study"] == "lps-drawing"  # what `cellctl run` reads
     X_BS = setup.world.X_BS
     assert X_BS[:3, 3] == pytest.approx([0.30, -0.45, 0.60])
     assert math.atan2(X_BS[1, 0], X_BS[0, 0]) == pytest.approx(math.radians(35.0))
@@ -110,11 +116,23 @@ def test_the_cell_file_parses_to_its_documented_values() -> None:
         ),
         ({"lps": {"rate_hz": 300.0}}, r"must divide the servo rate"),
         ({"contact": {"stiffness": -1.0}}, r"ContactSpec.stiffness"),
+        ({"cell": {"study": "plotter"}}, r"\[cell\] study: 'plotter'; valid: 'lps-drawing'"),
+        ({"cell": {"study": 6}}, r"\[cell\] study: expected a string"),
     ],
 )
 def test_bad_cell_tables_are_named(tables: dict[str, Any], match: str) -> None:
     with pytest.raises(ConfigError, match=match):
         parse_lps_drawing(tables, source="x.toml")
+
+
+def test_the_study_key_is_accepted() -> None:
+    """`cellctl run` dispatches on [cell] study; the schema takes it and nothing else changes."""
+    tables = load_cell_tables(CELL)
+    del tables["cell"]["study"]
+    without = parse_lps_drawing(tables, base_dir=CELL.parent)
+    tables["cell"]["study"] = "lps-drawing"
+    # repr: the setup holds numpy frames, which == does not compare to one bool.
+    assert repr(parse_lps_drawing(tables, base_dir=CELL.parent)) == repr(without)
 
 
 def test_the_figure_is_drawn(short_run: dict[str, Any], tmp_path: Path) -> None:

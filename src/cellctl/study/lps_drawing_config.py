@@ -5,7 +5,8 @@ dataclass it fills (`cellctl.study.lps_drawing`, `lps_drawing_world`). Unknown t
 wrong types and out-of-range values raise `ConfigError` naming the table, the key and the valid
 choices. Units are in the key names where they are not SI (`_mm`, `_deg`).
 
-    [cell]           name, task (relative to the cell file), robot, start_s, settle_s, duration_s
+    [cell]           study = "lps-drawing" (what `cellctl run` dispatches on; only this value),
+                     name, task (relative to the cell file), robot, start_s, settle_s, duration_s
     [world]          X_BW, X_BS, X_RP as { xyz_mm = [x, y, z], rpy_deg = [r, p, y] }
     [miscalibration] d1_mm, a2_mm, a3_mm, d5_mm, joint_offset_deg = [5 angles]
     [plotter]        motion = { kind, speed, extent, heading_deg, turn_rate, turn_amplitude_deg,
@@ -40,6 +41,8 @@ from cellctl.sensors.tip_lps import TipLpsSpec
 from cellctl.study.lps_drawing import EstimatorSpec, Exploration, LpsDrawingSetup
 from cellctl.study.lps_drawing_truth import Miscalibration
 from cellctl.study.lps_drawing_world import WorldSpec
+
+STUDY = "lps-drawing"  # [cell] study: the one value this schema accepts
 
 TABLES = (
     "cell",
@@ -154,7 +157,10 @@ def _parse(
     data: Mapping[str, Any], source: str, base_dir: Path | None, base: LpsDrawingSetup
 ) -> LpsDrawingSetup:
     cell = _Table(source, data, "cell")
-    cell.only(("name", "task", "robot", "start_s", "settle_s", "duration_s"))
+    cell.only(("study", "name", "task", "robot", "start_s", "settle_s", "duration_s"))
+    study = cell.text("study", STUDY)  # absent: fine for the module command, which needs no key
+    if study != STUDY:
+        raise cell.fail("study", f"{study!r}; valid: {STUDY!r} (this file's schema)")
     task = cell.text("task", base.task)  # absent: the seed ellipse in the repository's cells/
     if base_dir is not None and not Path(task).is_absolute():
         task = str(base_dir / task)

@@ -1,7 +1,11 @@
-"""The LPS drawing study's entry points: `run_lps_drawing(config)` for `cellctl run`, and a
-command for this session (until the lead wires `cellctl run cells/lps-drawing.toml`):
+"""The LPS drawing study's entry points: `run_lps_drawing(config)`, which `cellctl run` calls for a
+cell file whose [cell] says `study = "lps-drawing"`, and the same run as a module command:
 
+    cellctl run cells/lps-drawing.toml --report R.json --plot F.png
     python -m cellctl.study.lps_drawing_run cells/lps-drawing.toml --report R.json --plot F.png
+
+Both run in this process on a virtual clock (deterministic, faster than real time), not as device
+processes on Zenoh.
 """
 
 from __future__ import annotations

@@ -6,10 +6,12 @@ the way a real one does after assembly and a homing that is slightly off:
     a2 +3 mm, a3 −2 mm, d5 +2 mm      link lengths (shoulder→elbow, elbow→wrist, wrist→tip)
     joint 2 (shoulder) offset +0.5°   the encoder's zero: true θ2 = encoder θ2 + 0.5°
 
-(the issue's example; `DEFAULT_MISCALIBRATION`). At the palette, 380 mm out, these move the tip
-by about 4–5 mm, mostly in height and reach, and the error changes along the path, so no
-constant offset removes it. The robot file format has no joint-offset field, so the truth is
-built here from the model rather than as a robots/ variant.
+(the issue's example; `DEFAULT_MISCALIBRATION`). At the palette, 340–420 mm out, these move the
+tip by about 2–4 mm, almost all in height, and the error changes along the path, so no constant
+offset removes it. cells/lps-drawing.toml also sets the waist's (joint 1) zero off by +0.5°,
+which swings the tip about 3 mm sideways, in the palette's plane (4–5 mm in all). The robot file
+format has no joint-offset field, so the truth is built here from the model rather than as a
+robots/ variant.
 
 Only the kinematics differ: the plant's dynamics are the model's (a few millimetres of link
 length change its inertias by about 1 %, which the PD servo does not notice). The controller
