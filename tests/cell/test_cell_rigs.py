@@ -97,3 +97,23 @@ def test_throws_on_a_cell_without_a_juggler_is_refused(tmp_path: Path) -> None:
     )
     assert done.returncode == 2
     assert "holds no juggler rig (rigs: pendulum)" in done.stderr
+
+
+def test_the_lab_runs_the_robot_cell_and_every_rig_side_by_side(tmp_path: Path) -> None:
+    from cellctl.cell.run import RunOptions, run_cell
+
+    line = tmp_path / "line.toml"
+    line.write_text(
+        'units = "mm"\n[[stroke]]\ntype = "line"\nfrom = [-20.0, 0.0]\nto = [20.0, 0.0]\n'
+    )
+    cell = load_cell(ROOT / "cells" / "lab.toml").with_port(free_port_block(6))
+    cell = cell.with_calibration(tmp_path / "tracker.calibration.json").with_task(line)
+    cell = cell.with_rig_settings("juggler", throws=3)
+    cell = cell.with_rig_settings("pendulum", hold_s=12.0)
+    assert cell.devices == ("plotter", "tracker", "robot", "juggler", "pendulum")
+    report = run_cell(cell, RunOptions(run_dir=tmp_path, progress=False))
+    assert report["ended_by"] == "task done", report
+    assert report["tip_error_rms_mm"] < 0.3 and report["pen_down_seconds"] > 0.7
+    assert report["juggler"]["trials_recorded"] == 3 and report["juggler"]["summary_recorded"]
+    assert report["pendulum"]["summary_recorded"]
+    assert report["pendulum"]["cases"]["nominal"]["held"] == {"lqg": True}

@@ -45,6 +45,7 @@ from cellctl.cell.config import CellFile
 from cellctl.cell.recorder import CellRecorder
 from cellctl.cell.report import TipTrace, figures, read_run, rig_summaries, tip_trace
 from cellctl.devices.robot_core import OPERATOR_STOP, PAUSED
+from cellctl.devices.runner import BACKGROUND
 from cellctl.devices.streams import COMMAND, MODE, OUTCOME, TASK
 from cellctl.errors import CellctlError
 from cellctl.robots import load_arm
@@ -191,9 +192,12 @@ def run_phase(
             commands = bus.publisher(key(cell.name, "daemon", COMMAND), Command)
             for index, kind in enumerate(cell.devices, start=1):
                 config = cell.device_config(kind, use_correction=use_correction)
+                args = ["--cell", cell.name]
                 if kind in cell.rigs:
                     config.setdefault("time_scale", rig_time_scale)
-                args = ["--cell", cell.name, "--config", json.dumps(config)]
+                    if cell.arm is not None:  # a simulated rig yields the cores to the robot
+                        args += ["--nice", str(BACKGROUND)]
+                args += ["--config", json.dumps(config)]
                 args += cell.bus.device_args(index)
                 processes[kind] = DeviceProcess(kind, args, run_dir / f"{name}-{kind}.log")
             for kind, process in processes.items():

@@ -1,7 +1,7 @@
 """Run one device as its own process:
 
     python -m cellctl.devices KIND --cell NAME --config JSON [--listen EP]... [--connect EP]... \
-        [--mode peer|client] [--duration S]
+        [--mode peer|client] [--duration S] [--nice N]
 
 KIND: robot, plotter, tracker, dc-motor, juggler or pendulum.
 
@@ -19,7 +19,7 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from cellctl.bus.config import BusConfig
-from cellctl.devices.runner import Device, run_device
+from cellctl.devices.runner import PRIORITY, Device, run_device
 from cellctl.errors import CellctlError, ConfigError
 
 
@@ -78,6 +78,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--connect", action="append", default=[])
     parser.add_argument("--mode", default="peer", choices=("peer", "client"))
     parser.add_argument("--duration", type=float, default=None, help="[s] then stop")
+    parser.add_argument(
+        "--nice", type=int, default=PRIORITY, help=f"the process's nice value ({PRIORITY})"
+    )
     args = parser.parse_args(argv)
     logging.basicConfig(
         level=logging.INFO, format=f"%(asctime)s {args.kind}: %(levelname)s %(message)s"
@@ -94,7 +97,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CellctlError as error:
         logging.error("%s", error)
         return 2
-    return run_device(device, bus, args.cell, duration=args.duration)
+    return run_device(device, bus, args.cell, duration=args.duration, nice=args.nice)
 
 
 if __name__ == "__main__":

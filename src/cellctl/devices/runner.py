@@ -30,6 +30,7 @@ logger = logging.getLogger("cellctl.devices")
 
 STATUS_PERIOD = 1.0  # [s] between heartbeats
 PRIORITY = -10  # nice value asked for: a device's loop keeps its period on a busy machine
+BACKGROUND = 5  # nice value of a device that must yield to the others (a simulated rig)
 SHUTDOWN_TIMEOUT = 10.0  # [s] a device that cannot reach a safe state by then is left anyway
 
 
@@ -57,10 +58,11 @@ def run_device(
     *,
     stop: threading.Event | None = None,
     duration: float | None = None,
+    nice: int = PRIORITY,
 ) -> int:
     """Run `device` until signalled (SIGTERM/SIGINT), `stop` is set, `duration` [s] passes, or it
     finishes; return the exit code (0: left in a safe state)."""
-    _raise_priority(device.name)
+    _set_priority(device.name, nice)
     with stop_on_signals() as signalled, Bus(bus_config) as bus:
         asked = stop or threading.Event()
         start = clock.now()
@@ -107,10 +109,10 @@ def run_device(
     return 0
 
 
-def _raise_priority(name: str) -> None:
+def _set_priority(name: str, nice: int) -> None:
     """Ask the scheduler to favour this process (as a real cell's control loops would be);
     without the privilege the device runs at normal priority and says so."""
     try:
-        os.setpriority(os.PRIO_PROCESS, 0, PRIORITY)
+        os.setpriority(os.PRIO_PROCESS, 0, nice)
     except OSError as error:
-        logger.info("%s: normal priority (nice %d refused: %s)", name, PRIORITY, error.strerror)
+        logger.info("%s: normal priority (nice %d refused: %s)", name, nice, error.strerror)
