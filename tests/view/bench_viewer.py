@@ -36,6 +36,7 @@ from tests.ports import free_port_block  # noqa: E402
 from tests.view import browser  # noqa: E402
 
 from cellctl.view import start_viewer  # noqa: E402
+from cellctl.view._panels import ESTOP_LABEL  # noqa: E402
 
 NOTICE_CLOSE = ".mantine-Notification-root button"
 PROBE = """
@@ -179,6 +180,8 @@ def cell_run(screenshot: Path | None) -> None:
                 served = time.monotonic() - started
                 driver.get(viewer.url)
                 loaded = time.monotonic() - started
+                browser.button(driver, ESTOP_LABEL)  # the panel is up: the page can stop the cell
+                interactive = time.monotonic() - started
                 browser.wait_for(lambda: browser.arm_pixels(driver) > browser.ARM_PIXELS, 60, "arm")
                 ready = time.monotonic() - started
                 browser.wait_for(lambda: len(viewer.source.ink) > 500, 60, "2 s of ink")
@@ -190,8 +193,9 @@ def cell_run(screenshot: Path | None) -> None:
                     driver.save_screenshot(str(screenshot))
                 picture = viewer.source.picture(time.monotonic())
         print(
-            f"page ready {ready:.2f} s after start_viewer (server up {served:.2f} s, page loaded "
-            f"{loaded:.2f} s, then the arm's pixels on the canvas), the cell drawing meanwhile"
+            f"server up {served:.2f} s after start_viewer, page loaded {loaded:.2f} s, its E-STOP "
+            f"shown {interactive:.2f} s, the arm's pixels on the canvas {ready:.2f} s; the cell "
+            "drawing meanwhile"
         )
         print(f"scene updates {rate.rate_hz:.1f} per second over 2 s while the cell draws")
         error = f"{picture.error_mm[-1]:.3f} mm" if len(picture.error_mm) else "—"
