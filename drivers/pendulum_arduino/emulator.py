@@ -8,6 +8,8 @@
 On `r` the emulator first puts the rig back where the thesis starts it — the cart against the
 left stop, the pendulum hanging — as the operator does by hand before each test (section 10.1);
 `reposition=False` leaves it where it is. `inject_garbage()` makes the next log line malformed.
+`disturbance` puts `cellctl.dynamics.cart_pole_disturbance`'s random force and torque on the
+simulated rig (off by default).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from types import TracebackType
 
 from cellctl.control.pendulum_rig import SimulatedRig
 from cellctl.dynamics.cart_pole import CartPoleParams
+from cellctl.dynamics.cart_pole_disturbance import CartPoleDisturbance
 
 from .errors import PendulumArduinoError
 from .protocol import (
@@ -42,11 +45,12 @@ class PendulumArduinoEmulator:
         *,
         speed: float = 1.0,
         reposition: bool = True,
+        disturbance: CartPoleDisturbance | None = None,
     ) -> None:
         if not speed > 0.0:
             raise PendulumArduinoError(f"emulator speed must be > 0, got {speed!r}")
         self.truth = truth or CartPoleParams()
-        self.rig = SimulatedRig(self.truth, CartPoleParams())
+        self.rig = SimulatedRig(self.truth, CartPoleParams(), disturbance=disturbance)
         self.rig.start_hanging_at_left()
         self.speed = speed
         self.reposition = reposition

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from cellctl.control.pendulum_common import force_for_cart_acceleration, wrap_angle
+from cellctl.control.pendulum_loop import AMPS_PER_SETPOINT, LoopOutput
 from cellctl.control.pendulum_rig import SimulatedRig
 from cellctl.control.pendulum_stabilisers import (
     LqgStabiliser,
@@ -122,3 +123,22 @@ def test_one_controller_at_a_time_and_off_means_no_current() -> None:
     assert modes == {Mode.SWING_UP, Mode.STABILISE}
     rig.enable(False)
     assert rig.loop_step().out.current == 0.0
+
+
+class PushRight:
+    """A loop that commands +10 A whatever it reads: the cart driven into the right stop."""
+
+    def step(self, x_meas: float, theta_meas: float) -> LoopOutput:
+        state = CartPoleState(x_meas, theta_meas, 0.0, 0.0)
+        return LoopOutput(EkfEstimate(state, 0.0, 0.0), 1767, 1767 * AMPS_PER_SETPOINT,
+                          Mode.STABILISE, 0.0, 0.0)  # fmt: skip
+
+
+def test_an_impact_is_a_contact_even_while_the_cart_is_pushed_on_into_the_stop() -> None:
+    rig = SimulatedRig(P)
+    rig.plant.reset(CartPoleState(P.half_rail - 0.01, math.pi, 0.0, 0.0))
+    rig.loop = PushRight()  # type: ignore[assignment]
+    samples = [rig.loop_step() for _ in range(40)]
+    assert samples[-1].truth.x == P.half_rail  # against the stop, pushed on
+    hits = [i for i, s in enumerate(samples) if s.contact]
+    assert len(hits) == 1 and samples[hits[0] - 1].truth.x_dot > 0.1  # it arrived, once

@@ -98,6 +98,19 @@ def test_config_refuses_unknown_keys_and_bad_values() -> None:
         PendulumDeviceConfig.from_mapping({"time_scale": -1}, "pendulum")
 
 
+def test_config_takes_a_disturbance_table_for_the_simulated_rig_only() -> None:
+    table = {"cart_force_rms": 1.0, "pendulum_torque_rms": 0.001, "seed": 4}
+    config = PendulumDeviceConfig.from_mapping({"disturbance": table}, "pendulum")
+    assert config.disturbance.active and config.disturbance.seed == 4
+    assert not PendulumDeviceConfig.from_mapping({}, "pendulum").disturbance.active
+    with pytest.raises(ConfigError, match=r"pendulum\.disturbance: unknown key\(s\) rms"):
+        PendulumDeviceConfig.from_mapping({"disturbance": {"rms": 1.0}}, "pendulum")
+    with pytest.raises(ConfigError, match=r"pendulum\.disturbance: .*simulated rig's only"):
+        PendulumDeviceConfig.from_mapping(
+            {"driver": "pendulum_arduino", "port": "/dev/null", "disturbance": table}, "pendulum"
+        )
+
+
 def test_the_device_runs_its_campaign_through_the_serial_driver_and_exits() -> None:
     with PendulumArduinoEmulator(speed=EMULATOR_SPEED) as emulator:
         config = {

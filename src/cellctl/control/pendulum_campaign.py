@@ -17,6 +17,7 @@ pendulum hanging at rest, encoders and EKF reset):
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -27,6 +28,7 @@ from cellctl.control.pendulum_loop import LOOP_PERIOD
 from cellctl.control.pendulum_rig import RigSample, SimulatedRig
 from cellctl.control.pendulum_supervisor import Mode
 from cellctl.dynamics.cart_pole import CartPoleParams
+from cellctl.dynamics.cart_pole_disturbance import CartPoleDisturbance
 from cellctl.errors import ConfigError
 
 SWING_UP_METHODS = ("full_energy", "pendulum_energy", "sign_based")
@@ -194,9 +196,11 @@ class Campaign:
         *,
         on_trial: Callable[[dict[str, Any]], None] | None = None,
         on_sample: Callable[[Trial, RigSample], None] | None = None,
+        disturbance: CartPoleDisturbance | None = None,
     ) -> None:
         self.spec = spec or CampaignSpec()
         self.params = params or CartPoleParams()
+        self.disturbance = disturbance or CartPoleDisturbance()  # off unless given
         self.on_trial = on_trial
         self.on_sample = on_sample
         self._plan = _plan(self.spec)
@@ -256,7 +260,14 @@ class Campaign:
         kind, swing_up, stabiliser, change = self._plan[self._next]
         self._next += 1
         truth = self.params.with_tip_mass_change(change) if change else self.params
-        rig = SimulatedRig(truth, self.params, swing_up=swing_up, stabiliser=stabiliser)
+        rig = SimulatedRig(
+            truth,
+            self.params,
+            swing_up=swing_up,
+            stabiliser=stabiliser,
+            disturbance=self.disturbance,
+            disturbance_stream=self._next - 1,  # the trial index: its own stream of the seed
+        )
         rig.start_hanging_at_left()
         rig.enable(True)
         return Trial(kind, swing_up, stabiliser, change, rig, self.spec)
@@ -287,7 +298,10 @@ class Campaign:
         return sample
 
     def summary(self) -> dict[str, Any]:
-        return summarize(self.results, self.spec)
+        out = summarize(self.results, self.spec)
+        if self.disturbance.active:
+            out["disturbance"] = dataclasses.asdict(self.disturbance)
+        return out
 
 
 def summarize(results: Sequence[dict[str, Any]], spec: CampaignSpec) -> dict[str, Any]:
@@ -342,10 +356,12 @@ def _targets(case: dict[str, Any], spec: CampaignSpec) -> dict[str, bool]:
 
 
 def run_campaign(
-    spec: CampaignSpec | None = None, params: CartPoleParams | None = None
+    spec: CampaignSpec | None = None,
+    params: CartPoleParams | None = None,
+    disturbance: CartPoleDisturbance | None = None,
 ) -> dict[str, Any]:
     """The whole campaign at once; the report section."""
-    campaign = Campaign(spec, params)
+    campaign = Campaign(spec, params, disturbance=disturbance)
     while campaign.step() is not None:
         pass
     return campaign.summary()

@@ -19,6 +19,7 @@ from cellctl.control.pendulum_supervisor import (
     swing_up_named,
 )
 from cellctl.dynamics.cart_pole import CartPoleParams, CartPolePlant, CartPoleState
+from cellctl.dynamics.cart_pole_disturbance import CartPoleDisturbance, DisturbanceProcess
 from cellctl.dynamics.cart_pole_encoders import Encoders, EncoderSpec
 from cellctl.estimation.cart_pole_ekf import CartPoleEkf
 
@@ -51,10 +52,17 @@ class SimulatedRig:
         encoders: EncoderSpec | None = None,
         trigger: CatchTrigger | None = None,
         feedforward: FrictionFeedforward | None = None,
+        disturbance: CartPoleDisturbance | None = None,
+        disturbance_stream: int = 0,
     ) -> None:
         self.truth = truth
         self.nominal = nominal or truth
         self.plant = CartPolePlant(truth, dt=LOOP_PERIOD / PLANT_STEPS_PER_LOOP)
+        self.disturbance = (
+            DisturbanceProcess(disturbance, self.plant.dt, stream=disturbance_stream)
+            if disturbance is not None and disturbance.active
+            else None
+        )  # on the plant only: the controllers and the EKF know nothing of it
         self.encoders = Encoders(encoders or EncoderSpec(), truth)
         ff = feedforward or FrictionFeedforward(half_rail=self.nominal.half_rail)
         self.supervisor = Supervisor(
@@ -96,21 +104,19 @@ class SimulatedRig:
     def loop_step(self) -> RigSample:
         x_meas, theta_meas = self.encoders.read(self.plant.state)
         out = self.loop.step(x_meas, theta_meas)
-        contacts = self.plant.contacts
+        hits = 0
         for _ in range(PLANT_STEPS_PER_LOOP):
-            before = self.plant.state.x_dot
-            self.plant.step(out.current)
-            if self.plant.contacts > contacts and abs(before) < IMPACT_SPEED:
-                contacts = self.plant.contacts  # resting on the stop, not hitting it
+            before, contacts = self.plant.state.x_dot, self.plant.contacts
+            if self.disturbance is None:
+                self.plant.step(out.current)
+            else:
+                force, torque = self.disturbance.step()
+                self.plant.step(out.current, cart_force=force, pendulum_torque=torque)
+            # a cart pushed while resting on the stop is not hitting it; one arriving is
+            if self.plant.contacts > contacts and abs(before) >= IMPACT_SPEED:
+                hits += 1
         self.time += LOOP_PERIOD
-        sample = RigSample(
-            self.time,
-            self.plant.state,
-            x_meas,
-            theta_meas,
-            out,
-            self.plant.contacts > contacts,
-        )
+        sample = RigSample(self.time, self.plant.state, x_meas, theta_meas, out, hits > 0)
         self.last = sample
         return sample
 

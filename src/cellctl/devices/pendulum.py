@@ -24,7 +24,7 @@ import math
 import threading
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from cellctl.bus.keys import key
@@ -40,6 +40,7 @@ from cellctl.control.pendulum_campaign import (
 from cellctl.devices.config import known_fields
 from cellctl.devices.drivers import load_driver
 from cellctl.devices.streams import COMMAND, ESTOP, OUTCOME, RIG_STATE
+from cellctl.dynamics.cart_pole_disturbance import CartPoleDisturbance
 from cellctl.errors import ConfigError
 
 NAMES = ",".join(RIG_STATE_NAMES)  # rig_state's names; their units in RIG_STATE_NAMES
@@ -60,6 +61,9 @@ class PendulumDeviceConfig:
     driver: str = ""  # "": simulated; "pendulum_arduino": the rig's serial protocol on `port`
     port: str = ""
     publish_hz: float = 50.0  # [Hz] wall, of rig_state
+    # the simulated rig's random cart force and pendulum torque (cellctl.dynamics.
+    # cart_pole_disturbance); off by default, refused with a driver (a real rig brings its own)
+    disturbance: CartPoleDisturbance = field(default_factory=CartPoleDisturbance)
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any], where: str) -> PendulumDeviceConfig:
@@ -71,6 +75,10 @@ class PendulumDeviceConfig:
                 if isinstance(v, str) or not isinstance(v, list | tuple):
                     raise ConfigError(f"{where}.{name}: {v!r} is not a list")
                 values[name] = tuple(v)
+        if "disturbance" in values:
+            values["disturbance"] = CartPoleDisturbance.from_mapping(
+                values["disturbance"], f"{where}.disturbance"
+            )
         try:
             config = cls(**values)
             config.campaign_spec()
@@ -88,6 +96,11 @@ class PendulumDeviceConfig:
             )
         if config.driver and not config.port:
             raise ConfigError(f"{where}.port: the {config.driver} driver needs a serial port")
+        if config.driver and config.disturbance.active:
+            raise ConfigError(
+                f"{where}.disturbance: the simulated rig's only; the {config.driver} driver "
+                "runs a real rig (or its emulator, which takes its own)"
+            )
         return config
 
     def campaign_spec(self) -> CampaignSpec:
@@ -128,7 +141,7 @@ class PendulumDevice:
                 spec, self.config.port, on_trial=self._on_trial
             )
             return campaign
-        return Campaign(spec, on_trial=self._on_trial)
+        return Campaign(spec, on_trial=self._on_trial, disturbance=self.config.disturbance)
 
     # -- bus side ------------------------------------------------------------------------------
 

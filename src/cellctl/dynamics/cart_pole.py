@@ -204,12 +204,16 @@ class CartPolePlant:
     def clear_contact(self) -> None:
         self.contact = False
 
-    def step(self, current: float) -> CartPoleState:
-        """One dt with the amplifier commanded `current` [A]; the state after it."""
+    def step(
+        self, current: float, *, cart_force: float = 0.0, pendulum_torque: float = 0.0
+    ) -> CartPoleState:
+        """One dt with the amplifier commanded `current` [A], and optionally a disturbance
+        force [N] on the cart and torque [N·m] on the pendulum (`cart_pole_disturbance`) held
+        over the step; the state after it."""
         p, dt = self.params, self.dt
         x, th, xd, thd = self.state
         force = p.force(current)
-        ax, ath = self._accelerations(x, th, xd, thd, force)
+        ax, ath = self._accelerations(x, th, xd, thd, force + cart_force, torque=pendulum_torque)
         xd1, thd1 = xd + ax * dt, thd + ath * dt
         # A Coulomb coordinate whose velocity reaches or crosses zero within the step stops there;
         # the next step decides whether it breaks away again.
@@ -234,10 +238,11 @@ class CartPolePlant:
         return self.state
 
     def _accelerations(
-        self, x: float, th: float, xd: float, thd: float, force: float
+        self, x: float, th: float, xd: float, thd: float, force: float, *, torque: float = 0.0
     ) -> tuple[float, float]:
-        """(ẍ, θ̈) with stick-slip: a coordinate at rest is held while its holding force is
-        within its breakaway, else released with friction at its v → 0⁺ value."""
+        """(ẍ, θ̈) for the force [N] on the cart and the external torque [N·m] on the pendulum,
+        with stick-slip: a coordinate at rest is held while its holding force is within its
+        breakaway, else released with friction at its v → 0⁺ value."""
         p = self.params
         m, arm, J = p.tip_mass, p.tip_distance, p.pendulum_inertia
         s, c = math.sin(th), math.cos(th)
@@ -246,7 +251,7 @@ class CartPolePlant:
         f_pend = _sum_terms(p.pendulum_friction, th, thd) if thd != 0.0 else 0.0
         # Right-hand sides without friction of the coordinates at rest.
         rx = force + m * arm * s * thd * thd
-        rth = m * p.gravity * arm * s
+        rth = m * p.gravity * arm * s + torque
         held_x, held_th = xd == 0.0, thd == 0.0
         for _ in range(3):
             if held_x and held_th:
