@@ -1,9 +1,5 @@
-"""A raw 8N1 serial port on a POSIX tty, with os and termios only.
-
-pyserial is not a cellctl dependency; on POSIX it does exactly this (open the tty, set raw mode,
-8 data bits, no parity, one stop bit, no flow control, the baud rate), so the driver does it
-itself and runs anywhere the package does, the emulator's pseudo-terminal included.
-"""
+"""A raw 8N1 serial port on a POSIX tty, with os and termios only (the raw setup is the drivers'
+shared `drivers.serial_tty`; pyserial is not a cellctl dependency)."""
 
 from __future__ import annotations
 
@@ -12,40 +8,17 @@ import os
 import select
 import termios
 
-from .errors import FastrakConfigError, FastrakError
+from drivers import serial_tty
 
-_SPEEDS = {
-    2400: termios.B2400,
-    4800: termios.B4800,
-    9600: termios.B9600,
-    19200: termios.B19200,
-    38400: termios.B38400,
-    57600: termios.B57600,
-    115200: termios.B115200,
-}
+from .errors import FastrakConfigError, FastrakError
 
 
 def make_raw(fd: int, baud: int) -> None:
-    """Put the tty `fd` in raw 8N1 mode at `baud`, no echo, no line editing, no flow control."""
+    """`drivers.serial_tty.make_raw`, an unknown baud rate a FastrakConfigError."""
     try:
-        speed = _SPEEDS[baud]
-    except KeyError:
-        raise FastrakConfigError(
-            f"no termios speed for {baud} baud; choose one of {', '.join(map(str, _SPEEDS))}"
-        ) from None
-    iflag, oflag, cflag, lflag, _, _, cc = termios.tcgetattr(fd)
-    iflag &= ~(
-        termios.IGNBRK | termios.BRKINT | termios.PARMRK | termios.ISTRIP | termios.INLCR
-        | termios.IGNCR | termios.ICRNL | termios.IXON | termios.IXOFF | termios.IXANY
-    )  # fmt: skip
-    oflag &= ~termios.OPOST
-    cflag &= ~(termios.CSIZE | termios.PARENB | termios.CSTOPB | termios.CRTSCTS)
-    cflag |= termios.CS8 | termios.CREAD | termios.CLOCAL
-    lflag &= ~(termios.ECHO | termios.ECHONL | termios.ICANON | termios.ISIG | termios.IEXTEN)
-    cc = list(cc)
-    cc[termios.VMIN] = 0
-    cc[termios.VTIME] = 0
-    termios.tcsetattr(fd, termios.TCSANOW, [iflag, oflag, cflag, lflag, speed, speed, cc])
+        serial_tty.make_raw(fd, baud)
+    except serial_tty.UnsupportedBaudError as error:
+        raise FastrakConfigError(str(error)) from None
 
 
 class SerialPort:

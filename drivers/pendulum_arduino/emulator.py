@@ -23,9 +23,11 @@ from types import TracebackType
 from cellctl.control.pendulum_rig import SimulatedRig
 from cellctl.dynamics.cart_pole import CartPoleParams
 from cellctl.dynamics.cart_pole_disturbance import CartPoleDisturbance
+from drivers.serial_tty import make_raw
 
 from .errors import PendulumArduinoError
 from .protocol import (
+    BAUD,
     LOOP_PERIOD,
     STABILISER_CODES,
     SWING_UP_CODES,
@@ -60,9 +62,7 @@ class PendulumArduinoEmulator:
         self._garbage = 0
         self._lock = threading.Lock()
         self._master, self._slave = os.openpty()
-        from drivers.fastrak.serial_port import make_raw
-
-        make_raw(self._slave, 115200)
+        make_raw(self._slave, BAUD)
         os.set_blocking(self._master, False)
         self.port = os.ttyname(self._slave)
         self._stop = threading.Event()

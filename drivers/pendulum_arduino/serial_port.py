@@ -1,11 +1,12 @@
-"""A raw serial port on a POSIX tty, reading whole lines (the Fastrak driver's raw 8N1 setup)."""
+"""A raw serial port on a POSIX tty, reading whole lines (the drivers' shared raw 8N1 setup,
+`drivers.serial_tty`)."""
 
 from __future__ import annotations
 
 import os
 import select
 
-from drivers.fastrak.serial_port import make_raw
+from drivers.serial_tty import UnsupportedBaudError, make_raw
 
 from .errors import PendulumArduinoError
 
@@ -21,6 +22,10 @@ class LinePort:
             if not os.isatty(self._fd):
                 raise PendulumArduinoError(f"{path!r} is not a serial port (not a tty)")
             make_raw(self._fd, baud)
+        except UnsupportedBaudError as error:
+            os.close(self._fd)
+            self._fd = None
+            raise PendulumArduinoError(f"serial port {path!r}: {error}") from None
         except BaseException:
             os.close(self._fd)
             self._fd = None

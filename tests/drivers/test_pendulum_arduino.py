@@ -11,6 +11,8 @@ from collections.abc import Iterator
 import pytest
 
 from cellctl.control.pendulum_campaign import CampaignSpec
+from cellctl.devices.drivers import load_driver
+from cellctl.errors import ConfigError
 from drivers.pendulum_arduino import (
     LogRecord,
     PendulumArduinoDriver,
@@ -112,3 +114,13 @@ def test_a_host_that_stops_reading_loses_whole_lines_and_still_gets_its_replies(
         records = rig.records(timeout=0.1)
         assert rig.malformed == 0, rig.last_error  # no line torn or spliced
         assert records and all(b.k > a.k for a, b in itertools.pairwise(records))
+
+
+def test_the_shared_tty_helper_is_no_driver_and_a_bad_baud_is_refused(
+    emulator: PendulumArduinoEmulator,
+) -> None:
+    assert load_driver("pendulum_arduino").SerialCampaign is SerialCampaign
+    with pytest.raises(ConfigError, match=r"no driver 'serial_tty'.*there are: \[.*'fastrak'"):
+        load_driver("serial_tty")
+    with pytest.raises(PendulumArduinoError, match="no termios speed for 1234 baud; choose one"):
+        PendulumArduinoDriver(emulator.port, baud=1234)

@@ -1,0 +1,51 @@
+"""A POSIX tty put in raw 8N1 mode, with os and termios only: what the serial drivers share.
+
+pyserial is not a cellctl dependency; on POSIX it does exactly this (raw mode, 8 data bits, no
+parity, one stop bit, no flow control, the baud rate), so the drivers do it themselves and run
+anywhere the package does, their emulators' pseudo-terminals included. A plain module, not a
+driver folder: `cellctl.devices.drivers.load_driver` lists only folders with an `__init__.py`.
+"""
+
+from __future__ import annotations
+
+import termios
+
+from cellctl.errors import ConfigError
+
+SPEEDS = {
+    2400: termios.B2400,
+    4800: termios.B4800,
+    9600: termios.B9600,
+    19200: termios.B19200,
+    38400: termios.B38400,
+    57600: termios.B57600,
+    115200: termios.B115200,
+}
+
+
+class UnsupportedBaudError(ConfigError, ValueError):
+    """No termios speed for the baud rate asked for; the message lists those there are."""
+
+
+def make_raw(fd: int, baud: int) -> None:
+    """Put the tty `fd` in raw 8N1 mode at `baud`, no echo, no line editing, no flow control,
+    reads returning at once (VMIN = VTIME = 0)."""
+    try:
+        speed = SPEEDS[baud]
+    except KeyError:
+        raise UnsupportedBaudError(
+            f"no termios speed for {baud} baud; choose one of {', '.join(map(str, SPEEDS))}"
+        ) from None
+    iflag, oflag, cflag, lflag, _, _, cc = termios.tcgetattr(fd)
+    iflag &= ~(
+        termios.IGNBRK | termios.BRKINT | termios.PARMRK | termios.ISTRIP | termios.INLCR
+        | termios.IGNCR | termios.ICRNL | termios.IXON | termios.IXOFF | termios.IXANY
+    )  # fmt: skip
+    oflag &= ~termios.OPOST
+    cflag &= ~(termios.CSIZE | termios.PARENB | termios.CSTOPB | termios.CRTSCTS)
+    cflag |= termios.CS8 | termios.CREAD | termios.CLOCAL
+    lflag &= ~(termios.ECHO | termios.ECHONL | termios.ICANON | termios.ISIG | termios.IEXTEN)
+    cc = list(cc)
+    cc[termios.VMIN] = 0
+    cc[termios.VTIME] = 0
+    termios.tcsetattr(fd, termios.TCSANOW, [iflag, oflag, cflag, lflag, speed, speed, cc])
