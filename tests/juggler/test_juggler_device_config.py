@@ -18,6 +18,9 @@ def test_defaults_and_values() -> None:
         0.0,
     )
     assert c.campaign().throw == "forward"
+    assert c.ball_sensor and c.campaign().ball_sensor  # the tracker on by default
+    off = JugglerDeviceConfig.from_mapping({"ball_sensor": False}, "j")
+    assert not off.campaign().ball_sensor
 
 
 @pytest.mark.parametrize(
@@ -29,6 +32,7 @@ def test_defaults_and_values() -> None:
         ({"throws": 2, "time_scale": -1.0}, "juggler.time_scale"),
         ({"throws": "3"}, "juggler.throws"),
         ({"throws": 2, "perturbations": "yes"}, "juggler.perturbations"),
+        ({"throws": 2, "ball_sensor": 1}, "juggler.ball_sensor"),
     ],
 )
 def test_bad_settings_are_refused_naming_where_and_what(

@@ -62,6 +62,7 @@ class JugglerDeviceConfig:
     height: float = 1.0  # [m] vertical toss height
     flight_time: float = 1.0  # [s] forward throw's flight
     planner: str = "ruckig"  # "ruckig" | "piecewise"
+    ball_sensor: bool = True  # the catch refined from the ball tracker; False: encoders only
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any], where: str) -> JugglerDeviceConfig:
@@ -69,8 +70,9 @@ class JugglerDeviceConfig:
         for field, kind in (("name", str), ("throw", str), ("planner", str)):
             if field in data and not isinstance(data[field], kind):
                 raise ConfigError(f"{where}.{field}: {data[field]!r} is not a string")
-        if "perturbations" in data and not isinstance(data["perturbations"], bool):
-            raise ConfigError(f"{where}.perturbations: {data['perturbations']!r} is not true/false")
+        for field in ("perturbations", "ball_sensor"):
+            if field in data and not isinstance(data[field], bool):
+                raise ConfigError(f"{where}.{field}: {data[field]!r} is not true/false")
         for field in ("throws", "seed"):
             value = data.get(field, 0)
             if isinstance(value, bool) or not isinstance(value, int):
@@ -106,6 +108,7 @@ class JugglerDeviceConfig:
             height=self.height,
             flight_time=self.flight_time,
             planner=self.planner,
+            ball_sensor=self.ball_sensor,
         )
 
 

@@ -8,7 +8,8 @@ each throw runs on a rig whose truth differs from what the controller believes. 
 - inertia: each axis × U(0.95, 1.05) (±5 %);
 - release timing: the pouch lets the ball go N(0, (0.5 ms)²) from the moment its push turns
   negative (clipped to ±1.5 ms);
-- sensor noise: N(0, (0.5 count)²) on each encoder before its quantization (always quantized).
+- sensor noise: N(0, (0.5 count)²) on each encoder before its quantization (always quantized);
+  with the ball tracker on, its N(0, (3 mm)²) per axis and 5 % of its frames dropped.
 
 Between throws both axes move back to the start pose on a ruckig move (real motion through the
 servos, in simulated time). `step()` advances one servo period, so a device can pace it; `run()`
@@ -19,7 +20,7 @@ statistics and every throw's outcome.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -41,6 +42,7 @@ from cellctl.planning.juggler.plan import Reference, ThrowPlan
 from cellctl.planning.juggler.release import KINDS, forward_goal, vertical_goal
 from cellctl.planning.juggler.retarget import retarget
 from cellctl.planning.juggler.smooth import plan_ruckig
+from cellctl.sensors.ball_tracker import BallTracker, BallTrackerSpec
 
 PLANNERS = ("ruckig", "piecewise")
 START_PAN, START_TILT = 0.0, math.pi / 2  # [rad] the arm horizontal along +x, ball placed
@@ -60,6 +62,12 @@ class CampaignConfig:
     inertia_spread: float = 0.05  # [1] ± share
     release_jitter: float = 0.5e-3  # [s] standard deviation
     noise_counts: float = 0.5  # [counts] encoder noise standard deviation
+    # the ball tracker (sensors/ball_tracker.py); its noise and dropouts only with perturbations
+    ball_sensor: bool = True  # False: the catch from the arm's encoders alone
+    ball_rate_hz: float = 120.0  # [Hz]
+    ball_latency: float = 0.015  # [s]
+    ball_noise: float = 0.003  # [m] per axis
+    ball_dropout: float = 0.05  # [1] share of frames lost
     dt: float = 1e-3  # [s] servo and simulation step (the report's sampling time)
 
     def __post_init__(self) -> None:
@@ -76,6 +84,17 @@ class CampaignConfig:
         for name in ("friction_spread", "inertia_spread", "release_jitter", "noise_counts"):
             if not getattr(self, name) >= 0.0:
                 raise ConfigError(f"{where}: {name} must be ≥ 0, got {getattr(self, name)}")
+        self.tracker_spec()  # its own checks
+
+    def tracker_spec(self) -> BallTrackerSpec:
+        """The ball tracker as this campaign runs it (no noise nor dropouts unperturbed)."""
+        on = self.perturbations
+        return BallTrackerSpec(
+            rate_hz=self.ball_rate_hz,
+            latency_s=self.ball_latency,
+            noise_m=self.ball_noise if on else 0.0,
+            dropout=self.ball_dropout if on else 0.0,
+        )
 
 
 class Perturbation(NamedTuple):
@@ -118,16 +137,21 @@ class Campaign:
     ) -> None:
         self.config = config
         self.params = p = params or RigParameters()
-        self.settings = settings or ControllerSettings()
+        base = settings or ControllerSettings()
+        self.settings = replace(
+            base, ball_sensor=config.ball_sensor, ball_noise_sd=max(config.ball_noise, 1e-4)
+        )
         self.plan, self.feasibility = plan_throw(config, p, self.settings)
         self.nominal = RigModels.nominal(p)
         self.rig = JugglerRig(p, config.dt, pan0=START_PAN, tilt0=START_TILT)
         self.controller = ThrowController(p, self.settings, config.dt, self.nominal)
         root = np.random.SeedSequence(config.seed)
-        self._draws, noise_seed = (np.random.default_rng(s) for s in root.spawn(2))
+        # spawned children depend on their index only: the first two are as without a tracker
+        self._draws, noise_seed, ball_seed = (np.random.default_rng(s) for s in root.spawn(3))
         noise = config.noise_counts * p.encoder_quantum if config.perturbations else 0.0
         self._pan_encoder = Encoder(p.encoder_quantum, noise, noise_seed)
         self._tilt_encoder = Encoder(p.encoder_quantum, noise, noise_seed)
+        self.tracker = BallTracker(config.tracker_spec(), ball_seed) if config.ball_sensor else None
         self.results: list[ThrowResult] = []
         self.perturbations: list[Perturbation] = []
         self._run: ThrowRun | None = None
@@ -228,7 +252,12 @@ class Campaign:
         )
         self.rig.release_delay = pert.release_delay
         self._run = ThrowRun(
-            self.rig, self.controller, self.plan, self._pan_encoder, self._tilt_encoder
+            self.rig,
+            self.controller,
+            self.plan,
+            self._pan_encoder,
+            self._tilt_encoder,
+            tracker=self.tracker,
         )
 
     def _move(self, k: int, tilt_target: float, pan_target: float) -> None:
@@ -286,6 +315,8 @@ class Campaign:
             "predicted_landing_m": [_finite(x) for x in r.predicted_landing],
             "catch_pan_rad": r.catch_pan,
             "catch_tilt_rad": r.catch_tilt,
+            "aimed_by": r.aimed_by,
+            "reaims": r.reaims,
             "perturbation": pert._asdict(),
         }
 
@@ -308,6 +339,7 @@ class Campaign:
             "throws": n,
             "caught": int(caught),
             "catch_rate": caught / n if n else 0.0,
+            "ball_sensor": self.config.ball_sensor,
             "landing_error_m": stats,
             "stopped_early": self._stopping and n < self.config.throws,
             "config": asdict(self.config),

@@ -19,7 +19,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from cellctl.dynamics.juggler.ball import arrival_on_sphere
+from cellctl.dynamics.juggler.ball import BallState, arrival_on_sphere
 from cellctl.dynamics.juggler.geometry import ArmGeometry
 from cellctl.geometry import Array
 from cellctl.planning.juggler.release import ball_at_release
@@ -35,6 +35,7 @@ class CatchEstimate(NamedTuple):
     arrival_time: float  # [s] after the release
     pan: float  # [rad] catch pose
     tilt: float  # [rad]
+    source: str = "encoders"  # "encoders": from the arm's release; "tracker": the ball's fit
 
 
 def release_state(
@@ -78,3 +79,26 @@ def estimate_catch(
         return None
     catch_pan, catch_tilt = arm.pose_for_point(arrival.p)
     return CatchEstimate(tilt, speed, arrival.p, arrival.t, catch_pan, catch_tilt)
+
+
+def estimate_from_ball(
+    arm: ArmGeometry,
+    ball: BallState,
+    since_release: float,
+    g: float,
+    drag: float,
+    *,
+    release: tuple[float, float] = (float("nan"), float("nan")),
+    lowest: float = -0.1,
+) -> CatchEstimate | None:
+    """The catch pose for the ball in flight now, `since_release` [s] after it left (the ball
+    tracker's fit, ball_fit.py); `release` the (tilt, speed) it is kept with, for the record;
+    None if the ball is not predicted back on the reachable sphere. `arrival_time` is from now.
+    """
+    arrival = arrival_on_sphere(
+        ball, arm.sphere_radius, g, drag, lowest=lowest, since_release=since_release
+    )
+    if arrival is None:
+        return None
+    catch_pan, catch_tilt = arm.pose_for_point(arrival.p)
+    return CatchEstimate(*release, arrival.p, arrival.t, catch_pan, catch_tilt, "tracker")

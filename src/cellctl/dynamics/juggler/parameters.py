@@ -82,6 +82,10 @@ class RigParameters:
     voltage_limit: float = 10.0  # [V] assumed DAC range: KT·Nm·KA·10 V ≈ the line's 0.83 N·m
     gearbox_stall_torque: float = 0.83  # [N·m] Fig. 12 line at zero speed (Appendix F)
     gearbox_no_load_speed: float = 24.1  # [rad/s] Fig. 12 line at zero torque (Appendix F)
+    # maximum speeds (Table 1), limits of their own beside the line: the line alone allows the
+    # tilt 24.1 / 1.5 = 16.07 rad/s at no load; the pan's 6.0 is the line's 6.03
+    tilt_max_speed: float = 12.8  # [rad/s] Table 1, "maximum speed of tilt motor"
+    pan_max_speed: float = 6.0  # [rad/s] Table 1, "maximum speed of pan motor"
     # inertia (Table 1: the tilt value is body B of Appendix D, the ball included)
     tilt_inertia: float = 0.0131  # [kg·m²] with the ball in the cradle
     pan_inertia: float = 0.0146  # [kg·m²]

@@ -10,6 +10,10 @@ range. While the ball is in the cradle the plan may use only `reserve` (90 %) of
 rest left to the feedback that corrects a real rig's differences; after the release (Fig. 14's
 "shortened" view) the whole line. Besides torque, a throw is refused when
 
+- either axis's reference is faster than its maximum speed (Table 1: tilt 12.8 rad/s, pan
+  6.0 rad/s; RigParameters.tilt_max_speed, pan_max_speed), a limit of its own: the line alone
+  lets the tilt reach 16.07 rad/s at no load;
+
 - the pouch would let the ball go before the release (its push, r·θ̈ + g·sin θ, < 0), or would
   keep it after;
 - either axis is not back at rest on its catch pose `ready_before` [s] before the ball is.
@@ -131,6 +135,16 @@ def check(
         problems.append(
             f"pan needs more than the speed-torque line (from {_first(pan_margin < 0, dt)})"
         )
+    for name, ref, limit in (
+        ("tilt", plan.tilt, params.tilt_max_speed),
+        ("pan", plan.pan, params.pan_max_speed),
+    ):
+        too_fast = np.abs(ref.v) > limit
+        if too_fast.any():
+            problems.append(
+                f"{name} speed reaches {float(np.abs(ref.v).max()):.2f} rad/s, above its "
+                f"{limit} rad/s maximum (Table 1), from {_first(too_fast, dt)}"
+            )
     early = contact[: k - 1] < 0.0  # the release sample itself is the zero crossing
     if early.any():
         problems.append(f"the ball would leave the cradle early, at {_first(early, dt)}")

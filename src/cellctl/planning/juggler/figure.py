@@ -70,6 +70,16 @@ def draw_feasibility(path: Path, plans: dict[str, ThrowPlan], params: RigParamet
         lw=0.9,
         label=f"{RESERVE:.0%} of it: the most a plan may use with the ball held",
     )
+    for sign in (1.0, -1.0):
+        ax.axhline(
+            sign * params.tilt_max_speed,
+            color="C4",
+            lw=1.2,
+            ls="-.",
+            label=f"tilt maximum speed ±{params.tilt_max_speed} rad/s (Table 1)"
+            if sign > 0
+            else None,
+        )
     for (label, plan), color in zip(plans.items(), ("C0", "C3", "C2", "C1"), strict=False):
         f = check(plan, params)
         k = plan.release_index
