@@ -13,6 +13,8 @@ import termios
 from cellctl.errors import ConfigError
 
 SPEEDS = {
+    300: termios.B300,
+    1200: termios.B1200,
     2400: termios.B2400,
     4800: termios.B4800,
     9600: termios.B9600,
@@ -27,9 +29,9 @@ class UnsupportedBaudError(ConfigError, ValueError):
     """No termios speed for the baud rate asked for; the message lists those there are."""
 
 
-def make_raw(fd: int, baud: int) -> None:
-    """Put the tty `fd` in raw 8N1 mode at `baud`, no echo, no line editing, no flow control,
-    reads returning at once (VMIN = VTIME = 0)."""
+def make_raw(fd: int, baud: int, *, hardware_flow: bool = False) -> None:
+    """Put the tty `fd` in raw 8N1 mode at `baud`, no echo, no line editing, no flow control
+    (RTS/CTS if `hardware_flow`), reads returning at once (VMIN = VTIME = 0)."""
     try:
         speed = SPEEDS[baud]
     except KeyError:
@@ -44,6 +46,8 @@ def make_raw(fd: int, baud: int) -> None:
     oflag &= ~termios.OPOST
     cflag &= ~(termios.CSIZE | termios.PARENB | termios.CSTOPB | termios.CRTSCTS)
     cflag |= termios.CS8 | termios.CREAD | termios.CLOCAL
+    if hardware_flow:
+        cflag |= termios.CRTSCTS
     lflag &= ~(termios.ECHO | termios.ECHONL | termios.ICANON | termios.ISIG | termios.IEXTEN)
     cc = list(cc)
     cc[termios.VMIN] = 0

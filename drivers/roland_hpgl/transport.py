@@ -14,18 +14,12 @@ import select
 import termios
 import time
 
+from drivers import serial_tty
+
 from .errors import HpglPortError, HpglResponseError, HpglTimeoutError
 from .protocol import TERMINATOR, XOFF, XON
 
-BAUD_RATES: dict[int, int] = {
-    300: termios.B300,
-    1200: termios.B1200,
-    2400: termios.B2400,
-    4800: termios.B4800,
-    9600: termios.B9600,
-    19200: termios.B19200,
-    38400: termios.B38400,
-}
+BAUD_RATES = (300, 1200, 2400, 4800, 9600, 19200, 38400)  # a Roland plotter's switch settings
 
 _CHUNK = 16  # [byte] written between Xoff checks: below any sane Xon/Xoff threshold
 _MAX_LINE = 256  # [byte] a longer answer without terminator is not a plotter's
@@ -51,27 +45,10 @@ class SerialLine:
         except OSError as exc:
             raise HpglPortError(f"{path}: cannot open the serial port: {exc.strerror}") from exc
         try:
-            self._configure(BAUD_RATES[baud], hardware_flow)
+            serial_tty.make_raw(self._require_fd(), baud, hardware_flow=hardware_flow)
         except (termios.error, OSError) as exc:
             self.close()
             raise HpglPortError(f"{path}: cannot configure the serial port: {exc}") from exc
-
-    def _configure(self, speed: int, hardware_flow: bool) -> None:
-        iflag, oflag, cflag, lflag, _, _, cc = termios.tcgetattr(self._require_fd())
-        iflag &= ~(
-            termios.IGNBRK | termios.BRKINT | termios.PARMRK | termios.ISTRIP | termios.INLCR
-        )
-        iflag &= ~(termios.IGNCR | termios.ICRNL | termios.IXON | termios.IXOFF | termios.IXANY)
-        oflag &= ~termios.OPOST
-        lflag &= ~(termios.ECHO | termios.ECHONL | termios.ICANON | termios.ISIG | termios.IEXTEN)
-        cflag &= ~(termios.CSIZE | termios.PARENB | termios.CSTOPB | termios.CRTSCTS)
-        cflag |= termios.CS8 | termios.CREAD | termios.CLOCAL
-        if hardware_flow:
-            cflag |= termios.CRTSCTS
-        cc[termios.VMIN] = 0
-        cc[termios.VTIME] = 0
-        attrs = [iflag, oflag, cflag, lflag, speed, speed, cc]
-        termios.tcsetattr(self._require_fd(), termios.TCSANOW, attrs)
 
     def _require_fd(self) -> int:
         if self._fd is None:
