@@ -4,9 +4,12 @@ there; without a sample the encoders' aim stands."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
+from cellctl.bench import juggler_sensor_figure
 from cellctl.control.juggler.ball_fit import BallFit
 from cellctl.control.juggler.campaign import Campaign, CampaignConfig
 from cellctl.control.juggler.thrower import ControllerSettings, ThrowController, run_throw
@@ -88,3 +91,8 @@ def test_without_a_sample_the_encoders_aim_stands_and_the_cradle_goes_there() ->
     assert result.aimed_by == "encoders" and result.reaims == 0
     assert result.caught, result.distance
     assert np.linalg.norm(result.landing - rig.cradle.p) <= P.cradle_radius + 0.01
+
+
+def test_the_sensor_figure_is_drawn(tmp_path: Path) -> None:
+    assert juggler_sensor_figure.main(["--out", str(tmp_path), "--throws", "1"]) == 0
+    assert (tmp_path / "juggler-sensor.png").stat().st_size > 10_000

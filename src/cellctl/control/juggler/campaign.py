@@ -169,6 +169,11 @@ class Campaign:
         """A throw is under way (not a return move)."""
         return self._run is not None
 
+    @property
+    def current(self) -> ThrowRun | None:
+        """The throw under way (None during a return move)."""
+        return self._run
+
     def step(self) -> ThrowResult | None:
         """Advance one dt; a throw's result when one ends in this step."""
         if self.finished:

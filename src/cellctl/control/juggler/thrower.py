@@ -74,8 +74,8 @@ class ControllerSettings:
     # the ball tracker (sensors/ball_tracker.py) and the fit of its samples (ball_fit.py)
     ball_sensor: bool = True  # refine the catch from the tracker; False: the encoders only
     ball_noise_sd: float = 0.003  # [m] the tracker's noise per axis, as the fit weighs it
-    prior_position_sd: float = 0.002  # [m] the encoders' estimate of the ball at the release
-    prior_speed_sd: float = 0.03  # [m/s] per axis (measured spread: docs/juggler.md)
+    prior_position_sd: float = 0.005  # [m] the encoders' estimate of the ball at the release
+    prior_speed_sd: float = 0.03  # [m/s] per axis (their measured spread: docs/juggler.md)
     sensor_skip: float = 0.003  # [s] samples this soon after the planned release are ignored
     reaim_until: float = 0.15  # [s] no re-aim closer than this to the predicted arrival
     reaim_threshold: float = 5e-4  # [rad] a new catch pose this close to the last is not used

@@ -6,7 +6,8 @@ Tilt, from rest at the start pose holding the ball:
 2. recoil     a = +a_lower   }   keep the ball in the cradle)
 3. accelerate a = +α_throw   up to the release angle at the release speed ω: θ_start = θ_r − ω²/2α
 4. decelerate a = −α_release the ball leaves at once (α_release > g·sin θ_r / r; the report's
-                             19 rad/s², §4.5, raised to 40: PlanLimits)
+                             19 rad/s², §4.5, raised to 40 so the ball clears the hoop:
+                             PlanLimits, clearance.py)
 5. return     a = ∓α_return  bang-bang back to the catch pose, at rest
 6. wait       hold the catch pose until after the ball is back
 
@@ -35,10 +36,13 @@ class PlanLimits:
 
     lower_acceleration: float = 1.6  # §4.5: "a relatively slow acceleration of 1.6 rad/s²"
     throw_acceleration: float = 19.0  # §4.5 (Appendix G's amaxang): up to release
-    # The report chose 19 rad/s² over the 12.4 minimum (§4.5). Here 40: braking at 19 the hoop,
-    # turning on with the arm, sweeps back onto the ball within ~70 ms (it clears the pouch's
-    # plane by a few mm at most; docs/juggler.md works it out), which the rig counts as the ball
-    # falling back in. The ball is gone by then, so only the torque line bounds the braking.
+    # The report chose 19 rad/s² over the 12.4 minimum (§4.5). Here 40: the hoop's plane, turning
+    # on with the arm, comes back onto the ball ~55 ms after the release unless the ball has
+    # left the hoop's circle by then, which takes a constant brake of 18.5 rad/s² for this rig's
+    # 1 m toss and forward throw (clearance.py; the report's own 0.5 m toss needed 15.4). At 19
+    # the margin is 0.5 rad/s², less than the servo's shortfall (the arm brakes at ~18 on a
+    # 19 reference): forward throws fall back into the pouch (docs/juggler.md has the figures).
+    # The ball is gone by then, so only the torque line bounds the braking.
     release_deceleration: float = 40.0
     return_acceleration: float = (
         19.0  # back to the catch pose (the ball is gone: not limited by it)
