@@ -31,7 +31,9 @@ def _juggler(t: float) -> RigState:
 
 
 def _pendulum(t: float) -> RigState:
-    return RigState(stamp=10.0 + t, names=PENDULUM_NAMES, values=(t, 0.1 * t, math.pi * t, 2.0, 1.0))
+    return RigState(
+        stamp=10.0 + t, names=PENDULUM_NAMES, values=(t, 0.1 * t, math.pi * t, 2.0, 1.0)
+    )
 
 
 def _recording(path: Path) -> Path:
