@@ -53,6 +53,11 @@ EXAMPLES: dict[str, dict[str, Any]] = {  # a valid message of each kind, as wire
     "task_point": {"stamp": 5.0, "p_P": [0.01, 0.02, 0.0], "pen_down": False},
     "robot_mode": {"stamp": 6.0, "mode": "holding", "reason": "tracker stale"},
     "command": {"stamp": 7.0, "action": "start", "source": "test"},
+    "rig_state": {"stamp": 8.0, "names": "t,x", "values": [1.0, 0.5]},
+    "rig_event": {"stamp": 9.0, "event": "summary", "detail": '{"catch_rate": 1.0}'},
+    "task_source": {"stamp": 10.0, "name": "line", "toml": "units = 'mm'", "svg": ""},
+    "motion_choice": {"stamp": 11.0, "name": "arc", "motion": '{"kind": "arc"}'},
+    "notice": {"stamp": 12.0, "text": "sent", "refused": False, "task": "line"},
 }
 
 

@@ -42,6 +42,17 @@ EXAMPLES: dict[str, dict[str, Any]] = {
     "task_point": {"p_P": (0.01, 0.02, 0.0), "pen_down": True},
     "robot_mode": {"mode": "holding", "reason": "paused by the operator"},
     "command": {"action": "pause", "source": "test"},
+    "rig_state": {"names": "t,x,theta", "values": (1.5, 0.02, 3.1)},
+    "rig_event": {"event": "throw", "detail": '{"caught": true, "miss_m": 0.004}'},
+    "task_source": {
+        "name": "logo",
+        "toml": '[[stroke]]\ntype = "svg"\nfile = "logo.svg"\n',
+        "svg": "<svg/>",
+        "svg_file": "logo.svg",
+        "source": "viewer (client 0)",
+    },
+    "motion_choice": {"name": "still", "motion": '{"kind": "still"}', "source": "test"},
+    "notice": {"text": "task 'logo' refused before motion", "refused": True, "task": "logo"},
 }
 
 
