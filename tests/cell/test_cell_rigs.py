@@ -110,7 +110,7 @@ def test_the_lab_runs_the_robot_cell_and_every_rig_side_by_side(tmp_path: Path) 
     cell = cell.with_calibration(tmp_path / "tracker.calibration.json").with_task(line)
     cell = cell.with_rig_settings("juggler", throws=3)
     cell = cell.with_rig_settings("pendulum", hold_s=12.0)
-    assert cell.devices == ("plotter", "tracker", "robot", "juggler", "pendulum")
+    assert cell.devices == ("juggler", "pendulum", "plotter", "tracker", "robot")
     report = run_cell(cell, RunOptions(run_dir=tmp_path, progress=False))
     assert report["ended_by"] == "task done", report
     assert report["tip_error_rms_mm"] < 0.3 and report["pen_down_seconds"] > 0.7

@@ -129,8 +129,9 @@ class CellFile:
 
     @property
     def devices(self) -> tuple[str, ...]:
-        """Every device kind of the cell, in start order (the mesh's index order)."""
-        return (ARM_DEVICES if self.arm is not None else ()) + tuple(self.rigs)
+        """Every device kind of the cell, in start order (the mesh's index order): the rigs
+        first, so their start-up is over before the robot cell's 1 kHz loops begin."""
+        return tuple(self.rigs) + (ARM_DEVICES if self.arm is not None else ())
 
     def require_arm(self) -> ArmCell:
         if self.arm is None:

@@ -190,24 +190,22 @@ def run_phase(
             bus.subscribe(key(cell.name, "robot", TASK), TaskPoint, watch.on_task)
             bus.subscribe_keyed(f"cellctl/{cell.name}/*/{OUTCOME}", RigEvent, watch.on_outcome)
             commands = bus.publisher(key(cell.name, "daemon", COMMAND), Command)
-            for index, kind in enumerate(cell.devices, start=1):
-                config = cell.device_config(kind, use_correction=use_correction)
-                args = ["--cell", cell.name]
-                if kind in cell.rigs:
-                    config.setdefault("time_scale", rig_time_scale)
-                    if cell.arm is not None:  # a simulated rig yields the cores to the robot
-                        args += ["--nice", str(BACKGROUND)]
-                args += ["--config", json.dumps(config)]
-                args += cell.bus.device_args(index)
-                processes[kind] = DeviceProcess(kind, args, run_dir / f"{name}-{kind}.log")
-            for kind, process in processes.items():
-                if not _wait(_up_or_dead(kind, process, devices), UP_TIMEOUT):
-                    raise CellctlError(f"device {kind} did not come up in {UP_TIMEOUT:.0f} s")
-                if not process.alive() and process.process.returncode != 0:
-                    raise CellctlError(
-                        f"device {kind} exited with code {process.process.returncode} "
-                        f"before coming up:\n{process.log_tail()}"
-                    )
+            # The rigs start, and are waited for, before the robot cell's devices: their imports
+            # and set-up would otherwise take the cores while the robot's loops begin.
+            rigs = [k for k in cell.devices if k in cell.rigs]
+            for group in (rigs, [k for k in cell.devices if k not in cell.rigs]):
+                for kind in group:
+                    index = cell.devices.index(kind) + 1
+                    config = cell.device_config(kind, use_correction=use_correction)
+                    args = ["--cell", cell.name]
+                    if kind in cell.rigs:
+                        config.setdefault("time_scale", rig_time_scale)
+                        if cell.arm is not None:  # a simulated rig yields the cores to the robot
+                            args += ["--nice", str(BACKGROUND)]
+                    args += ["--config", json.dumps(config), *cell.bus.device_args(index)]
+                    processes[kind] = DeviceProcess(kind, args, run_dir / f"{name}-{kind}.log")
+                for kind in group:
+                    _wait_up(kind, processes[kind], devices)
             logger.info("%s: every device up: %s", name, ", ".join(sorted(processes)))
             control = PhaseControl(bus, cell.name, processes, watch)
             ended_by = _supervise(
@@ -242,8 +240,16 @@ def run_phase(
     return PhaseResult(name, result, ended_by, trace, codes)
 
 
-def _up_or_dead(kind: str, process: DeviceProcess, devices: DeviceWatcher) -> Callable[[], bool]:
-    return lambda: kind in devices.alive() or not process.alive()
+def _wait_up(kind: str, process: DeviceProcess, devices: DeviceWatcher) -> None:
+    """Until the device's liveliness token is up; CellctlError if it died or hung first."""
+    up_or_dead = lambda: kind in devices.alive() or not process.alive()  # noqa: E731
+    if not _wait(up_or_dead, UP_TIMEOUT):
+        raise CellctlError(f"device {kind} did not come up in {UP_TIMEOUT:.0f} s")
+    if not process.alive() and process.process.returncode != 0:
+        raise CellctlError(
+            f"device {kind} exited with code {process.process.returncode} "
+            f"before coming up:\n{process.log_tail()}"
+        )
 
 
 def _robot_name(cell: CellFile) -> str:
