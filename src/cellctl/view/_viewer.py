@@ -324,7 +324,7 @@ def start_replay(
             title=f"cell {recording.cell} — replay of {Path(path).name}",
             duration=recording.duration,
         )
-        _bind_replay(panels, playhead)
+        scrubber = _Scrubber(panels, playhead)
     except BaseException:
         server.stop()
         raise
@@ -335,31 +335,44 @@ def start_replay(
         source,
         rate_hz=rate_hz,
         now=time.monotonic,
-        after_update=lambda: _follow(panels, playhead),
+        after_update=scrubber.follow,
     )
 
 
-def _bind_replay(panels: Panels, playhead: Playhead) -> None:
-    play, scrubber, speed = panels.play, panels.time, panels.speed
+class _Scrubber:
+    """The replay's time slider and the playhead, kept in step both ways without a race: the
+    viewer's thread moves the slider to the playhead, a person's drag moves the playhead. The
+    drag's value reaches the slider before its callback runs; if the viewer's thread wrote the
+    playhead's time over it in between, the callback would seek back to where the playhead
+    was. So the thread writes only while the slider still shows what it last wrote."""
 
-    def on_play(_: object) -> None:
-        playing = playhead.toggle()
+    def __init__(self, panels: Panels, playhead: Playhead) -> None:
+        self.panels, self.playhead = panels, playhead
+        self._written = float(panels.time.value)
+        play, scrubber, speed = panels.play, panels.time, panels.speed
+        play.on_click(self._on_play)
+        scrubber.on_update(self._on_scrub)
+        speed.on_update(lambda _: playhead.set_speed(float(speed.value)))
+
+    def _on_play(self, _: object) -> None:
+        playing = self.playhead.toggle()
+        play = self.panels.play
         play.label = "Pause" if playing else "Play"
         play.icon = viser.Icon.PLAYER_PAUSE if playing else viser.Icon.PLAYER_PLAY
 
-    def on_scrub(event: viser.GuiEvent[viser.GuiSliderHandle[float]]) -> None:
+    def _on_scrub(self, event: viser.GuiEvent[viser.GuiSliderHandle[float]]) -> None:
         if event.client is not None:  # a person moved it (our own sets come with no client)
-            playhead.seek(float(scrubber.value))
+            value = float(self.panels.time.value)
+            self.playhead.seek(value)
+            self._written = value
 
-    play.on_click(on_play)
-    scrubber.on_update(on_scrub)
-    speed.on_update(lambda _: playhead.set_speed(float(speed.value)))
-
-
-def _follow(panels: Panels, playhead: Playhead) -> None:
-    """Keep the scrubber on the playhead, and the play button's label once it stopped at the
-    end."""
-    panels.time.value = round(playhead.t, 2)  # unchanged values are not resent
-    if not playhead.playing and panels.play.label != "Play":
-        panels.play.label = "Play"
-        panels.play.icon = viser.Icon.PLAYER_PLAY
+    def follow(self) -> None:
+        """Keep the slider on the playhead, and the play button's label once it stopped at the
+        end."""
+        panels, playhead = self.panels, self.playhead
+        if float(panels.time.value) == self._written:  # no drag waiting for its callback
+            self._written = round(playhead.t, 2)
+            panels.time.value = self._written  # unchanged values are not resent
+        if not playhead.playing and panels.play.label != "Play":
+            panels.play.label = "Play"
+            panels.play.icon = viser.Icon.PLAYER_PLAY
