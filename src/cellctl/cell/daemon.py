@@ -1,18 +1,21 @@
 """`cellctl run`: start a cell's devices as processes on Zenoh, supervise them, record every
-stream, and end the run with the robot at rest.
+stream, and end the run with the robot and the rigs at rest.
 
 One run is one *phase* per configuration: the cell as calibrated, and — when the cell asks for
 `compare_uncorrected` — the same cell again without the field correction, so the report shows
 what the calibration is worth. Each phase:
 
 1. the daemon opens the bus (listening first) and the recorder subscribes to every stream;
-2. it starts the plotter, the tracker and the robot, each its own process, and waits for their
-   liveliness tokens;
+2. it starts the cell's rigs (if any), then the plotter, the tracker and the robot, each its
+   own process, and waits for their liveliness tokens;
 3. the robot starts by itself once the tracker has warmed up, approaches the task's start and
-   draws; the daemon shows progress from the robot's `task` stream;
-4. the phase ends when the robot is done (at rest at the end of the task), stopped and holding
-   (a safety stop: stale tracker, device down, e-stop), out of time (`--duration`), or on
-   Ctrl-C; in the last two the daemon asks the robot to stop and waits until it is at rest;
+   draws; the daemon shows progress from the robot's `task` stream (a cell of rigs only: from
+   their `outcome` streams); an operator's task or palette-motion choice is checked and handed
+   on meanwhile (`cell.choices`);
+4. the phase ends when the robot is done (at rest at the end of the task) and every rig has
+   finished its trials, stopped and holding (a safety stop: stale tracker, device down,
+   e-stop), out of time (`--duration`), or on Ctrl-C; in the last two the daemon asks the robot
+   and the rigs to stop and waits until they are at rest;
 5. the devices get SIGINT (the robot brings itself to rest before it exits), then SIGKILL if
    they hang; the recording is closed and the figures are computed from it.
 
