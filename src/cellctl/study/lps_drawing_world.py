@@ -121,14 +121,14 @@ class World:
 
     def step(self, tau: Array) -> TruthTick:
         """One servo tick under the servo's torque (5,) [N·m]; returns the truth after it."""
-        q, v = self.plant.q, self.plant.v
+        q = self.plant.q
         tau_ext = self.truth.jacobian(q).T @ self._F_B
         self.plant.step(tau + tau_ext)
         self.ticks += 1
         self.t = self.ticks * self.dt
-        return self._sample(self.t, v_prev=v)
+        return self._sample(self.t)
 
-    def _sample(self, t: float, v_prev: Array | None = None) -> TruthTick:
+    def _sample(self, t: float) -> TruthTick:
         q = self.plant.q
         X_BT = self.truth.X_BT(q)
         X_PB = inverse(self.X_BP(t))
