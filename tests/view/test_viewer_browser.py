@@ -113,7 +113,9 @@ def test_the_pages_estop_stops_the_robot_as_seen_on_the_bus(
     wait_for(lambda: estops, WAIT_S, "an EStop on the bus")
     print(f"EStop on the bus {1e3 * (time.monotonic() - pressed):.0f} ms after the click")
     assert estops[0].reason.startswith("e-stop pressed in the viewer")
-    assert cell.estops and cell.estops[0].reason == estops[0].reason
+    # the fake robot's own subscription is another callback: it may come a moment later
+    wait_for(lambda: cell.estops, WAIT_S, "the fake robot's EStop")
+    assert cell.estops[0].reason == estops[0].reason
     wait_for(lambda: modes[-1].mode == "holding", WAIT_S, "the robot holding")
     n = len(joints)
     wait_for(lambda: len(joints) > n + 20, WAIT_S, "more joint samples")
