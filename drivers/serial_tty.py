@@ -8,6 +8,7 @@ driver folder: `cellctl.devices.drivers.load_driver` lists only folders with an 
 
 from __future__ import annotations
 
+import os
 import termios
 
 from cellctl.errors import ConfigError
@@ -27,6 +28,25 @@ SPEEDS = {
 
 class UnsupportedBaudError(ConfigError, ValueError):
     """No termios speed for the baud rate asked for; the message lists those there are."""
+
+
+class NotATtyError(ConfigError, ValueError):
+    """The path opened is not a terminal device."""
+
+
+def open_raw(path: str, baud: int, *, hardware_flow: bool = False) -> int:
+    """The file descriptor of the tty at `path`, opened non-blocking and put in raw mode
+    (`make_raw`). Raises OSError (cannot open), NotATtyError, UnsupportedBaudError or
+    termios.error, with the descriptor closed again: each driver names them in its own errors."""
+    fd = os.open(path, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
+    try:
+        if not os.isatty(fd):
+            raise NotATtyError(f"{path!r} is not a serial port (not a tty)")
+        make_raw(fd, baud, hardware_flow=hardware_flow)
+    except BaseException:
+        os.close(fd)
+        raise
+    return fd
 
 
 def make_raw(fd: int, baud: int, *, hardware_flow: bool = False) -> None:

@@ -28,17 +28,13 @@ class SerialPort:
     def __init__(self, path: str, baud: int) -> None:
         self.path = path
         try:
-            self._fd: int | None = os.open(path, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
+            self._fd: int | None = serial_tty.open_raw(path, baud)
+        except serial_tty.NotATtyError as error:
+            raise FastrakError(str(error)) from None
+        except serial_tty.UnsupportedBaudError as error:
+            raise FastrakConfigError(str(error)) from None
         except OSError as e:
             raise FastrakError(f"cannot open serial port {path!r}: {e.strerror}") from e
-        try:
-            if not os.isatty(self._fd):
-                raise FastrakError(f"{path!r} is not a serial port (not a tty)")
-            make_raw(self._fd, baud)
-        except BaseException:
-            os.close(self._fd)
-            self._fd = None
-            raise
 
     @property
     def is_open(self) -> bool:

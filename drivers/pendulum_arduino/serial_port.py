@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 import select
 
-from drivers.serial_tty import UnsupportedBaudError, make_raw
+from drivers import serial_tty
 
 from .errors import PendulumArduinoError
 
@@ -15,21 +15,13 @@ class LinePort:
     def __init__(self, path: str, baud: int) -> None:
         self.path = path
         try:
-            self._fd: int | None = os.open(path, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
+            self._fd: int | None = serial_tty.open_raw(path, baud)
+        except serial_tty.NotATtyError as error:
+            raise PendulumArduinoError(str(error)) from None
+        except serial_tty.UnsupportedBaudError as error:
+            raise PendulumArduinoError(f"serial port {path!r}: {error}") from None
         except OSError as e:
             raise PendulumArduinoError(f"cannot open serial port {path!r}: {e.strerror}") from e
-        try:
-            if not os.isatty(self._fd):
-                raise PendulumArduinoError(f"{path!r} is not a serial port (not a tty)")
-            make_raw(self._fd, baud)
-        except UnsupportedBaudError as error:
-            os.close(self._fd)
-            self._fd = None
-            raise PendulumArduinoError(f"serial port {path!r}: {error}") from None
-        except BaseException:
-            os.close(self._fd)
-            self._fd = None
-            raise
         self._buffer = bytearray()
 
     def _require_fd(self) -> int:

@@ -41,13 +41,10 @@ class SerialLine:
         self._rx = bytearray()
         self._held = False  # the plotter sent Xoff and no Xon since
         try:
-            self._fd: int | None = os.open(path, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
+            self._fd: int | None = serial_tty.open_raw(path, baud, hardware_flow=hardware_flow)
         except OSError as exc:
             raise HpglPortError(f"{path}: cannot open the serial port: {exc.strerror}") from exc
-        try:
-            serial_tty.make_raw(self._require_fd(), baud, hardware_flow=hardware_flow)
-        except (termios.error, OSError) as exc:
-            self.close()
+        except (termios.error, serial_tty.NotATtyError) as exc:
             raise HpglPortError(f"{path}: cannot configure the serial port: {exc}") from exc
 
     def _require_fd(self) -> int:
