@@ -25,6 +25,7 @@ from cellctl.bus.keys import key
 from cellctl.bus.messages import Message, MotionChoice, Notice, TaskSource
 from cellctl.bus.session import Bus, Subscription
 from cellctl.cell.config import CellFile
+from cellctl.cell.premotion import check_path
 from cellctl.devices.plotter import motion_from_mapping
 from cellctl.devices.streams import MOTION_CHOICE, MOTION_LOAD, NOTICE, TASK_CHOICE, TASK_LOAD
 from cellctl.errors import CellctlError
@@ -57,11 +58,6 @@ class OperatorChoices:
             elif isinstance(choice, MotionChoice):
                 self._choose_motion(choice)
 
-    def _check(self, path: TimedPath, motion: PaletteMotion) -> None:
-        from cellctl.cell.run import check_path  # run.py imports the daemon, which imports us
-
-        check_path(self._cell, path, motion)
-
     def _current_task(self) -> TimedPath:
         if self._task is None:
             self._task = load_task(self._cell.task).timed()
@@ -71,7 +67,7 @@ class OperatorChoices:
         try:
             text = TaskText(choice.name, choice.toml, choice.svg, choice.svg_file)
             path = task_from_text(text).timed()
-            self._check(path, self._motion)
+            check_path(self._cell, path, self._motion)
         except CellctlError as error:
             why = f"task {choice.name!r} refused before motion: {error}"
             self._notice(why, choice.name, refused=True)
@@ -83,7 +79,7 @@ class OperatorChoices:
     def _choose_motion(self, choice: MotionChoice) -> None:
         try:
             motion = motion_from_mapping(json.loads(choice.motion), f"motion {choice.name!r}")
-            self._check(self._current_task(), motion)
+            check_path(self._cell, self._current_task(), motion)
         except CellctlError as error:
             why = f"palette motion {choice.name!r} refused: {error}"
             self._notice(why, "", refused=True)

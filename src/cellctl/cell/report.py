@@ -127,19 +127,27 @@ def rig_summaries(
     path: Path, cell: str, rigs: Mapping[str, Mapping[str, Any]]
 ) -> dict[str, dict[str, Any]]:
     """Each rig's report section: its recorded `summary` outcome, with the count of trials
-    recorded before it (a rig that ended early has trials but no summary)."""
-    sections: dict[str, dict[str, Any]] = {}
-    for kind, table in rigs.items():
-        name = str(table.get("name", kind))
-        topic = f"cellctl/{cell}/{name}/{OUTCOME}"
-        trials, summary = 0, None
-        for _, message in read_bus_messages(path, [topic]):
+    recorded before it (a rig that ended early has trials but no summary). One pass over the
+    recording's outcome streams."""
+    topics = {
+        f"cellctl/{cell}/{table.get('name', kind)}/{OUTCOME}": kind for kind, table in rigs.items()
+    }
+    trials = dict.fromkeys(rigs, 0)
+    summaries: dict[str, dict[str, Any]] = {}
+    if topics:
+        for topic, message in read_bus_messages(path, list(topics)):
             if not isinstance(message, RigEvent):
                 continue
+            kind = topics[topic]
             if message.event == "summary":
-                summary = json.loads(message.detail)
+                summaries[kind] = json.loads(message.detail)
             else:
-                trials += 1
-        section = {"summary_recorded": summary is not None, "trials_recorded": trials}
-        sections[kind] = {**(summary or {}), **section}
-    return sections
+                trials[kind] += 1
+    return {
+        kind: {
+            **summaries.get(kind, {}),
+            "summary_recorded": kind in summaries,
+            "trials_recorded": trials[kind],
+        }
+        for kind in rigs
+    }

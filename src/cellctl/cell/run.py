@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import logging
 import threading
-import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -15,14 +14,10 @@ from cellctl.cell.calibrate import ensure_calibration
 from cellctl.cell.config import CellFile
 from cellctl.cell.daemon import Faults, run_phase
 from cellctl.cell.plot import plot_runs
+from cellctl.cell.premotion import check_before_motion
 from cellctl.errors import ConfigError
-from cellctl.planning.palette_motion import PaletteMotion
-from cellctl.robots import load_arm
-from cellctl.tasks import TimedPath, check_task, load_task, palette_poses
 
 logger = logging.getLogger("cellctl.cell")
-
-CHECK_POSES = 240  # palette poses sampled over its motion for the pre-motion check
 
 
 @dataclass(frozen=True)
@@ -34,29 +29,6 @@ class RunOptions:
     plot: Path | None = None  # the ink and the tip error of each phase
     compare_uncorrected: bool | None = None  # None: as the cell file says
     viewing: bool = False  # a viewer watches: the rigs run in real time
-
-
-def check_path(cell: CellFile, path: TimedPath, motion: PaletteMotion | None = None) -> None:
-    """Refuse a task that would leave the reachable space under any palette pose of the
-    plotter's program (the cell's, or `motion`); UnreachableError names the point and the
-    reason."""
-    arm = load_arm(str(cell.tables["robot"].get("robot", "crs-a255")))
-    span = max(path.duration + 15.0, 60.0)  # the approach and a margin: the palette keeps moving
-    program = motion if motion is not None else cell.motion
-    check_task(arm, path, palette_poses(cell.X_BW, program, span, CHECK_POSES))
-
-
-def check_before_motion(cell: CellFile) -> dict[str, Any]:
-    """`check_path` on the cell's task, with what the report says of it."""
-    path = load_task(cell.task).timed()
-    started = time.perf_counter()
-    check_path(cell, path)
-    return {
-        "task": str(cell.task),
-        "task_duration_s": path.duration,
-        "checked_poses": CHECK_POSES,
-        "check_seconds": time.perf_counter() - started,
-    }
 
 
 def run_cell(

@@ -1,0 +1,39 @@
+"""The check before any motion: a task that would leave the reachable space under any palette
+pose of the plotter's program is refused, naming the stroke, the point and the reason — for the
+cell's own task before a run (`check_before_motion`), and for an operator's choice of task or
+program while it runs (`cell.choices`)."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from cellctl.cell.config import CellFile
+from cellctl.planning.palette_motion import PaletteMotion
+from cellctl.robots import load_arm
+from cellctl.tasks import TimedPath, check_task, load_task, palette_poses
+
+CHECK_POSES = 240  # palette poses sampled over its motion for the pre-motion check
+
+
+def check_path(cell: CellFile, path: TimedPath, motion: PaletteMotion | None = None) -> None:
+    """Refuse a task that would leave the reachable space under any palette pose of the
+    plotter's program (the cell's, or `motion`); UnreachableError names the point and the
+    reason."""
+    arm = load_arm(str(cell.tables["robot"].get("robot", "crs-a255")))
+    span = max(path.duration + 15.0, 60.0)  # the approach and a margin: the palette keeps moving
+    program = motion if motion is not None else cell.motion
+    check_task(arm, path, palette_poses(cell.X_BW, program, span, CHECK_POSES))
+
+
+def check_before_motion(cell: CellFile) -> dict[str, Any]:
+    """`check_path` on the cell's task, with what the report says of it."""
+    path = load_task(cell.task).timed()
+    started = time.perf_counter()
+    check_path(cell, path)
+    return {
+        "task": str(cell.task),
+        "task_duration_s": path.duration,
+        "checked_poses": CHECK_POSES,
+        "check_seconds": time.perf_counter() - started,
+    }
