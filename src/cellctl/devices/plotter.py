@@ -96,9 +96,9 @@ class PlotterDevice:
         self.config = config
         self.name = config.name
         self.period = 1.0 / config.rate_hz
-        self.motion = motion_from_mapping(config.motion, "plotter.motion")
-        self.program: PoseProgram = self.motion  # the motion, or a switch to another since
-        self._stage = self.motion.turn_rate > 0.0  # a rotation stage: fitted for a turning one
+        motion = motion_from_mapping(config.motion, "plotter.motion")
+        self.program: PoseProgram = motion  # the cell's motion, or a switch to another since
+        self._stage = motion.turn_rate > 0.0  # a rotation stage: fitted for a turning motion
         self._new_motions: deque[tuple[str, PaletteMotion]] = deque()  # from the bus thread
         self._notices: Publisher[Notice] | None = None
         self._carrier: Any = None
@@ -110,7 +110,7 @@ class PlotterDevice:
             from cellctl.dynamics.plotter import PlotterConfig, PlotterPlant
 
             self._carrier = PlotterPlant(
-                self.motion, PlotterConfig(dt=self.period, rotation_stage=self._stage)
+                motion, PlotterConfig(dt=self.period, rotation_stage=self._stage)
             )
         self._publish_every = max(1, round(config.rate_hz / config.publish_hz))
         self._publisher: Publisher[PoseSample] | None = None
@@ -144,7 +144,6 @@ class PlotterDevice:
         while self._new_motions:
             name, motion = self._new_motions.popleft()
             self.program = SwitchedMotion(self.program, motion, at=self._steps * self.period)
-            self.motion = motion
             if self._carrier is not None:
                 self._carrier.set_program(self.program)
             self._notice(f"palette motion {name!r} from now (blended in over 2 s)")

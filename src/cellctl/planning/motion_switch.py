@@ -26,11 +26,6 @@ class SwitchedMotion:
     at: float
     blend_s: float = BLEND_S
 
-    @property
-    def turn_rate(self) -> float:
-        """[rad/s] the rotation stage's peak rate the programs ask for (0: neither turns)."""
-        return max(float(getattr(p, "turn_rate", 0.0)) for p in (self.before, self.after))
-
     def X_WP(self, t: float) -> Array:
         if t <= self.at:
             return self.before.X_WP(t)
