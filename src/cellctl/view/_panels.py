@@ -104,6 +104,7 @@ class Panels:
             )
             self.plot_note = gui.add_markdown("")
         self.buttons: dict[str, Any] = {}
+        self.notice: Any = None  # the operator's choices' answers (live cells with task choice)
         self.play: Any = None
         self.time: Any = None
         self.speed: Any = None
@@ -222,7 +223,7 @@ class Panels:
 
     def _follow_notices(self, picture: Picture) -> None:
         """Show the newest notice; once the robot takes a task this page sent, draw its path."""
-        if not picture.notices or not hasattr(self, "notice"):
+        if not picture.notices or self.notice is None:
             return
         device, newest = max(picture.notices.items(), key=lambda item: item[1].stamp)
         if newest.stamp <= self._notice_stamp:
