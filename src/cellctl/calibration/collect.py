@@ -18,7 +18,6 @@ from typing import NamedTuple
 
 import numpy as np
 import ruckig
-from scipy.stats import qmc
 from tqdm import tqdm
 
 from cellctl.errors import UnreachableError
@@ -121,6 +120,9 @@ def ruckig_move_time(q0: Array, q1: Array, v: Array, a: Array, j: Array) -> floa
 
 def plan_collection(arm: Arm, spec: CollectionSpec) -> CollectionPlan:
     """The stops (reachable ones only, `spec.stops` of them) in a short tour, timed."""
+    # Imported here: scipy.stats takes 0.5 s to import, and every cell run imports this module.
+    from scipy.stats import qmc
+
     c, h = np.asarray(spec.center_B), np.asarray(spec.half_size)
     sobol = qmc.Sobol(5, scramble=True, seed=spec.seed)
     qs: list[Array] = []

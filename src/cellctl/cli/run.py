@@ -26,7 +26,6 @@ from typing import Any
 from tqdm import tqdm
 
 from cellctl.cell.config import CellFile, load_cell
-from cellctl.cell.run import RunOptions, run_cell, write_report
 from cellctl.errors import ConfigError
 
 
@@ -73,17 +72,21 @@ def _run(args: argparse.Namespace) -> int:
     interrupted = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: interrupted.set())  # stop cleanly, robot at rest
     signal.signal(signal.SIGTERM, lambda *_: interrupted.set())
-    options = RunOptions(
-        duration=args.duration,
-        report=args.report,
-        run_dir=args.run_dir,
-        progress=not args.no_progress and sys.stderr.isatty(),
-        compare_uncorrected=args.compare_uncorrected,
-        plot=args.plot,
-        viewing=args.view,
-    )
+    # The viewer first, before the cell's run imports (calibration, the daemon: scipy's optimize
+    # and linalg, ≈ 0.4 s): the page is what the operator waits for.
     viewer = _start_viewer(cell, args.view_port) if args.view else None
     try:
+        from cellctl.cell.run import RunOptions, run_cell
+
+        options = RunOptions(
+            duration=args.duration,
+            report=args.report,
+            run_dir=args.run_dir,
+            progress=not args.no_progress and sys.stderr.isatty(),
+            compare_uncorrected=args.compare_uncorrected,
+            plot=args.plot,
+            viewing=args.view,
+        )
         report = run_cell(cell, options, interrupted)
     finally:
         if viewer is not None:
@@ -111,6 +114,7 @@ def _study_of(path: Path) -> str | None:
 
 def _run_study(args: argparse.Namespace, study: str) -> int:
     """The lps-drawing comparison: both runs in-process, the report and the plot."""
+    from cellctl.cell.run import write_report
     from cellctl.study.lps_drawing_run import load_cell_tables, run_lps_drawing
 
     given = [name for name in _PROCESS_ONLY if getattr(args, name) not in (None, False)]

@@ -156,8 +156,13 @@ def mesh_peer(host: str, port: int, processes: int) -> BusConfig:
     """A peer joining a cell's loopback mesh of `processes` (the daemon listening on `port`,
     device i on `port + i`): it connects to every one of them, since Zenoh peers do not route
     for each other, and listens nowhere. It keeps retrying endpoints that are not up yet, so
-    it can start before the cell and outlives the daemon's phases."""
-    return BusConfig(connect=tuple(f"tcp/{host}:{port + i}" for i in range(processes)))
+    it can start before the cell and outlives the daemon's phases. Its session opens at once:
+    a Zenoh peer otherwise waits `scouting/delay` (0.5 s) for endpoints that, before the cell
+    starts, are not up."""
+    return BusConfig(
+        connect=tuple(f"tcp/{host}:{port + i}" for i in range(processes)),
+        extra={"scouting/delay": 0},
+    )
 
 
 def _server(host: str, port: int) -> viser.ViserServer:
