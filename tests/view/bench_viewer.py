@@ -2,6 +2,7 @@
 
     python tests/view/bench_viewer.py jitter [--seconds 15]     # servo jitter ± a browser
     python tests/view/bench_viewer.py cell
+    python tests/view/bench_viewer.py ready [--runs 5]
     python tests/view/bench_viewer.py screenshot runs/fixtureless-calibrated.mcap
 
 `jitter`: a fake cell (`fake_cell`, the real streams at their rates) in its own process; a
@@ -14,6 +15,9 @@ showing the page. It prints p50/p99/max of |period error| and the p99 ratios.
 with the viewer attached and a headless chromium: the page's ready time (from the viewer's
 start to the arm's pixels on the canvas), the scene updates per second while the cell draws.
 
+`ready`: the target's measure, from `cellctl run cells/fixtureless.toml --view` starting to
+its page served, loaded, its E-STOP shown and the arm drawn (median and max over `--runs`).
+
 `screenshot`: docs/img/viewer.png, a recording replayed and paused 7 s into the drawing.
 """
 
@@ -25,6 +29,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from selenium.webdriver.common.by import By
@@ -204,6 +209,59 @@ def cell_run(screenshot: Path | None) -> None:
         run.wait(timeout=120)
 
 
+def page_ready(runs: int) -> None:
+    """The target's own measure, `runs` times: from `cellctl run cells/fixtureless.toml --view`
+    starting to the page served, loaded, its E-STOP shown and the arm's pixels on the canvas,
+    in a headless chromium started (idle, on about:blank) before the command, as an
+    operator's browser would be; the cell starts its devices meanwhile."""
+    import urllib.request
+
+    from cellctl.cell.config import load_cell
+
+    stages = ("served", "loaded", "E-STOP shown", "arm drawn")
+    times: list[list[float]] = []
+    with browser.chromium() as driver:
+        for _ in range(runs):
+            cell = load_cell(ROOT / "cells" / "fixtureless.toml")
+            port, view_port = free_port_block(len(cell.devices) + 1), free_port_block(1)
+            url = f"http://127.0.0.1:{view_port}/"
+            driver.get("about:blank")
+            started = time.monotonic()
+            run = subprocess.Popen(
+                [sys.executable, "-m", "cellctl", "run", str(cell.path), "--view", "--view-port",
+                 str(view_port), "--port", str(port), "--no-progress", "--duration", "15",
+                 "--no-compare-uncorrected", "--run-dir", "/tmp/viewbench"],
+                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+            )  # fmt: skip
+            try:
+                browser.wait_for(lambda u=url: _answers(u, urllib.request), 30, "the server")
+                row = [time.monotonic() - started]
+                driver.get(url)
+                row.append(time.monotonic() - started)
+                browser.button(driver, ESTOP_LABEL)
+                row.append(time.monotonic() - started)
+                browser.wait_for(lambda: browser.arm_pixels(driver) > browser.ARM_PIXELS, 60, "arm")
+                row.append(time.monotonic() - started)
+            finally:
+                run.terminate()
+                run.wait(timeout=60)
+            times.append(row)
+            print("  ".join(f"{name} {t:.2f} s" for name, t in zip(stages, row, strict=True)))
+    columns = np.array(times).T
+    print(f"over {runs} runs, after `cellctl run … --view` started (median, max):")
+    for name, column in zip(stages, columns, strict=True):
+        print(f"  {name:<13} {np.median(column):5.2f} s  {column.max():5.2f} s")
+
+
+def _answers(url: str, request: Any) -> bool:  # request: urllib.request
+    try:
+        with request.urlopen(url, timeout=0.5) as response:
+            response.read()
+    except OSError:
+        return False
+    return True
+
+
 def screenshot(recording: Path, out: Path, seconds_drawn: float = 7.0) -> None:
     """The docs' picture: a replay, paused `seconds_drawn` into the drawing, Tip error tab."""
     from cellctl.cell.config import load_cell
@@ -234,14 +292,17 @@ def screenshot(recording: Path, out: Path, seconds_drawn: float = 7.0) -> None:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("what", choices=("jitter", "cell", "screenshot"))
+    parser.add_argument("what", choices=("jitter", "cell", "ready", "screenshot"))
     parser.add_argument("recording", type=Path, nargs="?", help="screenshot: the MCAP file")
     parser.add_argument("--seconds", type=float, default=8.0, help="[s] per condition and round")
     parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--runs", type=int, default=5, help="ready: runs of the cell")
     parser.add_argument("--screenshot", type=Path, default=None)
     args = parser.parse_args()
     if args.what == "jitter":
         jitter(args.seconds, args.rounds)
+    elif args.what == "ready":
+        page_ready(args.runs)
     elif args.what == "screenshot":
         screenshot(args.recording, args.screenshot or ROOT / "docs" / "img" / "viewer.png")
     else:

@@ -21,12 +21,16 @@ import sys
 import threading
 import tomllib
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from tqdm import tqdm
 
-from cellctl.cell.config import CellFile, load_cell
 from cellctl.errors import ConfigError
+
+if TYPE_CHECKING:
+    import viser
+
+    from cellctl.cell.config import CellFile
 
 
 def register(sub: Any) -> None:
@@ -61,20 +65,20 @@ def _run(args: argparse.Namespace) -> int:
     study = _study_of(args.cell)
     if study is not None:
         return _run_study(args, study)
-    cell = load_cell(args.cell)
-    if args.task is not None:
-        cell = cell.with_task(args.task.resolve())
-    if args.port is not None:
-        cell = cell.with_port(args.port)
-    juggler = {k: v for k, v in (("throws", args.throws), ("throw", args.throw)) if v is not None}
-    if juggler:
-        cell = cell.with_rig_settings("juggler", **juggler)
+    # The viewer's server first (it imports viser alone): the page loads while the cell is read.
+    server = _serve(args.view_port) if args.view else None
+    try:
+        cell = _load(args)
+    except BaseException:
+        if server is not None:
+            server.stop()
+        raise
     interrupted = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: interrupted.set())  # stop cleanly, robot at rest
     signal.signal(signal.SIGTERM, lambda *_: interrupted.set())
-    # The viewer first, before the cell's run imports (calibration, the daemon: scipy's optimize
-    # and linalg, ≈ 0.4 s): the page is what the operator waits for.
-    viewer = _start_viewer(cell, args.view_port) if args.view else None
+    # The viewer before the cell's run imports (calibration, the daemon: scipy's optimize and
+    # linalg, ≈ 0.4 s): the page is what the operator waits for.
+    viewer = _start_viewer(cell, server) if server is not None else None
     try:
         from cellctl.cell.run import RunOptions, run_cell
 
@@ -155,16 +159,37 @@ def _run_study(args: argparse.Namespace, study: str) -> int:
     return 0 if all(report.get("targets", {}).values()) else 1
 
 
-def _start_viewer(cell: CellFile, port: int) -> Any:
-    """The viewer as one more peer of the cell's mesh, up before the first device starts and
-    kept through every phase."""
+def _load(args: argparse.Namespace) -> CellFile:
+    """The cell file with the command line's changes."""
+    from cellctl.cell.config import load_cell
+
+    cell = load_cell(args.cell)
+    if args.task is not None:
+        cell = cell.with_task(args.task.resolve())
+    if args.port is not None:
+        cell = cell.with_port(args.port)
+    juggler = {k: v for k, v in (("throws", args.throws), ("throw", args.throw)) if v is not None}
+    if juggler:
+        cell = cell.with_rig_settings("juggler", **juggler)
+    return cell
+
+
+def _serve(port: int) -> viser.ViserServer:
+    from cellctl.view import serve
+
+    return serve(port=port)
+
+
+def _start_viewer(cell: CellFile, server: viser.ViserServer) -> Any:
+    """The viewer on `server`, as one more peer of the cell's mesh, up before the first device
+    starts and kept through every phase."""
     from cellctl.cli.view import motion_choices, scene_of, task_choices
     from cellctl.view import mesh_peer, start_viewer
 
     viewer = start_viewer(
         mesh_peer(cell.bus.host, cell.bus.port, len(cell.devices) + 1),
         cell.name,
-        port=port,
+        server=server,
         **scene_of(cell),
         tasks=task_choices(cell),
         motions=motion_choices(cell),

@@ -19,7 +19,7 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from cellctl.bus.config import BusConfig
-from cellctl.devices.runner import PRIORITY, Device, run_device
+from cellctl.devices.runner import PRIORITY, Device, run_device, setup_priority
 from cellctl.errors import CellctlError, ConfigError
 
 
@@ -85,6 +85,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     logging.basicConfig(
         level=logging.INFO, format=f"%(asctime)s {args.kind}: %(levelname)s %(message)s"
     )
+    setup_priority(args.nice)  # run_device sets args.nice once the device is built
     try:
         data = json.loads(args.config)
         if not isinstance(data, dict):

@@ -31,6 +31,7 @@ logger = logging.getLogger("cellctl.devices")
 STATUS_PERIOD = 1.0  # [s] between heartbeats
 PRIORITY = -10  # nice value asked for: a device's loop keeps its period on a busy machine
 BACKGROUND = 5  # nice value of a device that must yield to the others (a simulated rig)
+SETUP = 15  # nice value while a device imports and builds itself, when it may return from it
 SHUTDOWN_TIMEOUT = 10.0  # [s] a device that cannot reach a safe state by then is left anyway
 
 
@@ -107,6 +108,23 @@ def run_device(
                 next_tick = clock.now()  # overrun: start the next period now, don't burst
         logger.info("%s: down after %d periods", device.name, ticks)
     return 0
+
+
+def setup_priority(loop_nice: int) -> None:
+    """Yield the CPU while this process imports and builds its device (nice SETUP), if it has
+    the privilege to come back to `loop_nice` for the loop: a device's set-up is not
+    time-critical, and it should not take the cores from what already runs — the other
+    devices' loops, or the operator's browser loading the viewer, which the cell's start
+    otherwise held back by 1–3 s on two cores. Without the privilege it stays as it is.
+    (On Linux the nice value is per thread: call this before the first thread starts.)"""
+    if loop_nice >= SETUP:
+        return
+    current = os.getpriority(os.PRIO_PROCESS, 0)
+    try:  # the privilege to lower the nice value, which the way back needs
+        os.setpriority(os.PRIO_PROCESS, 0, min(loop_nice, current - 1))
+    except OSError:
+        return
+    os.setpriority(os.PRIO_PROCESS, 0, SETUP)
 
 
 def _set_priority(name: str, nice: int) -> None:

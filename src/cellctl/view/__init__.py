@@ -15,20 +15,40 @@ Frames: the scene's world is the robot base B (z up); the palette's true pose is
 path and the ink are drawn in the palette frame P.
 """
 
-from cellctl.view._picture import DeviceRow, Picture
-from cellctl.view._scene import ARM_RGB
-from cellctl.view._viewer import (
-    DEFAULT_HOST,
-    DEFAULT_PORT,
-    DEFAULT_RATE_HZ,
-    VIEWER_DEVICE,
-    Viewer,
-    ViewerStats,
-    mesh_peer,
-    start_replay,
-    start_viewer,
-)
+# Its names are imported when first used (PEP 562): `serve` alone imports only viser, so that
+# `cellctl run --view` can have the page loading while it reads the cell (≈ 0.2 s sooner).
+from importlib import import_module
+from typing import TYPE_CHECKING, Any
 
+if TYPE_CHECKING:
+    from cellctl.view._picture import DeviceRow, Picture
+    from cellctl.view._scene import ARM_RGB
+    from cellctl.view._server import DEFAULT_HOST, DEFAULT_PORT, serve
+    from cellctl.view._viewer import (
+        DEFAULT_RATE_HZ,
+        VIEWER_DEVICE,
+        Viewer,
+        ViewerStats,
+        mesh_peer,
+        start_replay,
+        start_viewer,
+    )
+
+_MODULES = {
+    "ARM_RGB": "_scene",
+    "DEFAULT_HOST": "_server",
+    "DEFAULT_PORT": "_server",
+    "DEFAULT_RATE_HZ": "_viewer",
+    "VIEWER_DEVICE": "_viewer",
+    "DeviceRow": "_picture",
+    "Picture": "_picture",
+    "Viewer": "_viewer",
+    "ViewerStats": "_viewer",
+    "mesh_peer": "_viewer",
+    "serve": "_server",
+    "start_replay": "_viewer",
+    "start_viewer": "_viewer",
+}
 __all__ = [
     "ARM_RGB",
     "DEFAULT_HOST",
@@ -40,6 +60,16 @@ __all__ = [
     "Viewer",
     "ViewerStats",
     "mesh_peer",
+    "serve",
     "start_replay",
     "start_viewer",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    module = _MODULES.get(name)
+    if module is None:
+        raise AttributeError(f"module 'cellctl.view' has no attribute {name!r}")
+    value = getattr(import_module(f"cellctl.view.{module}"), name)
+    globals()[name] = value
+    return value

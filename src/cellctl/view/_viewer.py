@@ -33,15 +33,12 @@ from cellctl.view._panels import Panels
 from cellctl.view._picture import Source
 from cellctl.view._recorded import Playhead, RecordedCell, Recording
 from cellctl.view._scene import CellScene
+from cellctl.view._server import DEFAULT_HOST, DEFAULT_PORT, serve
 
 logger = logging.getLogger("cellctl.view")
 
-DEFAULT_PORT = 8080
-DEFAULT_HOST = "127.0.0.1"  # the page can stop the robot: loopback unless asked otherwise
 DEFAULT_RATE_HZ = 40.0  # [Hz] scene updates; the issue asks for ≥ 30
 VIEWER_DEVICE = "viewer"  # the device part of the keys the viewer publishes on
-CAMERA_POSITION = (0.62, -0.62, 0.45)  # [m] in B: the arm and the palette in view
-CAMERA_LOOK_AT = (0.24, 0.0, 0.12)  # [m]
 
 
 class ViewerStats(NamedTuple):
@@ -165,18 +162,6 @@ def mesh_peer(host: str, port: int, processes: int) -> BusConfig:
     )
 
 
-def _server(host: str, port: int) -> viser.ViserServer:
-    try:
-        server = viser.ViserServer(host=host, port=port, label="cellctl", verbose=False)
-    except OSError as error:
-        raise ConfigError(f"viewer: cannot serve on {host}:{port}: {error.strerror}") from None
-    camera = server.initial_camera
-    camera.position = CAMERA_POSITION
-    camera.look_at = CAMERA_LOOK_AT
-    camera.up = (0.0, 0.0, 1.0)
-    return server
-
-
 def _task_strokes(task: str | Path | None) -> list[Array]:
     if task is None:
         return []
@@ -240,6 +225,7 @@ def start_viewer(
     draw_arm: bool = True,
     tasks: dict[str, Path] | None = None,
     motions: dict[str, dict[str, Any]] | None = None,
+    server: viser.ViserServer | None = None,
 ) -> Viewer:
     """Serve the live view of `cell` at http://host:port.
 
@@ -254,15 +240,21 @@ def start_viewer(
     draw_arm: False for a cell of rigs only (the rigs are drawn from their `rig_state`).
     tasks: the task files the operator may choose from (name: file); an uploaded SVG adds one.
     motions: the palette programs the operator may choose from (name: [plotter].motion table).
+    server: one already serving (`serve`; host and port are then its own), so that a page can
+        load while the caller was still reading its cell; the viewer owns it from this call
+        on, and stops it if it fails.
     """
-    arm = load_arm(robot)
-    strokes = _task_strokes(task)
     own_bus = isinstance(bus, BusConfig)
-    session = Bus(bus) if isinstance(bus, BusConfig) else bus
-    closers: list[Callable[[], None]] = []
+    closers: list[Callable[[], None]] = [] if server is None else [server.stop]
     try:
-        server = _server(host, port)
-        closers.append(server.stop)
+        arm = load_arm(robot)
+        strokes = _task_strokes(task)
+        if server is None:
+            server = serve(host, port)
+            closers.append(server.stop)
+        session = Bus(bus) if isinstance(bus, BusConfig) else bus
+        if own_bus:
+            closers.append(session.close)
         source = LiveCell(session, cell, arm, X_BW)
         closers.insert(0, source.close)
         controls = _Controls(session, cell)
@@ -284,12 +276,8 @@ def start_viewer(
     except BaseException:
         for close in closers:
             close()
-        if own_bus:
-            session.close()
         raise
     closers.remove(server.stop)  # Viewer.close stops the server itself
-    if own_bus:
-        closers.append(session.close)
     return Viewer(server, scene, panels, source, rate_hz=rate_hz, closers=tuple(closers))
 
 
@@ -313,7 +301,7 @@ def start_replay(
     recording = Recording(Path(path), arm, X_BW, cell)
     playhead = Playhead(recording.duration, playing=playing)
     source = RecordedCell(recording, playhead)
-    server = _server(host, port)
+    server = serve(host, port)
     try:
         scene = CellScene(
             server,
