@@ -178,3 +178,13 @@ def test_a_recording_without_joints_is_refused(tmp_path: Path) -> None:
         writer.write("cellctl/x/robot/note", {"stamp": 1.0, "text": "nothing"})
     with pytest.raises(CellctlError, match="no robot joints nor rig states"):
         start_replay(path, port=free_port_block(1))
+
+
+def test_every_name_the_package_lists_resolves() -> None:
+    from cellctl import view
+
+    assert sorted(view.__all__) == sorted(view._MODULES)
+    for name in view.__all__:
+        assert getattr(view, name) is not None
+    with pytest.raises(AttributeError, match="no attribute 'nothing'"):
+        view.nothing  # noqa: B018
