@@ -49,10 +49,8 @@ import json, os, sys
 import numpy as np
 from cellctl.bench.bus import _servo_jitter
 from cellctl.robots import load_arm
-try:
-    os.nice(-10)  # as the device processes ask (cellctl.devices.runner.PRIORITY)
-except OSError:
-    pass
+from cellctl.devices.runner import PRIORITY, loop_priority
+loop_priority("servo probe", PRIORITY)  # as a device's loop runs
 errors = np.abs(_servo_jitter(load_arm("crs-a255"), float(sys.argv[1]))) * 1e6
 print(json.dumps(errors.round(1).tolist()))
 """

@@ -30,6 +30,7 @@ logger = logging.getLogger("cellctl.devices")
 
 STATUS_PERIOD = 1.0  # [s] between heartbeats
 PRIORITY = -10  # nice value asked for: a device's loop keeps its period on a busy machine
+REALTIME = 10  # SCHED_FIFO priority of a loop that asks for a negative nice, if permitted
 BACKGROUND = 5  # nice value of a device that must yield to the others (a simulated rig)
 SETUP = 15  # nice value while a device imports and builds itself, when it may return from it
 SHUTDOWN_TIMEOUT = 10.0  # [s] a device that cannot reach a safe state by then is left anyway
@@ -63,7 +64,7 @@ def run_device(
 ) -> int:
     """Run `device` until signalled (SIGTERM/SIGINT), `stop` is set, `duration` [s] passes, or it
     finishes; return the exit code (0: left in a safe state)."""
-    _set_priority(device.name, nice)
+    loop_priority(device.name, nice)
     with stop_on_signals() as signalled, Bus(bus_config) as bus:
         asked = stop or threading.Event()
         start = clock.now()
@@ -127,10 +128,26 @@ def setup_priority(loop_nice: int) -> None:
     os.setpriority(os.PRIO_PROCESS, 0, SETUP)
 
 
-def _set_priority(name: str, nice: int) -> None:
-    """Ask the scheduler to favour this process (as a real cell's control loops would be);
-    without the privilege the device runs at normal priority and says so."""
+def loop_priority(name: str, nice: int) -> None:
+    """Ask the scheduler to favour this process's loop (as a real cell's control loops are).
+
+    A loop that asks for a negative nice runs SCHED_FIFO at priority REALTIME where the process
+    may: a nice value only weighs its share of the CPU, and on an EEVDF kernel (Linux ≥ 6.6) a
+    nice −10 loop that wakes still waits for whatever runs — a viewer process took the servo's
+    p99 period error from 0.16 to 0.9 ms, a browser to 1.5 ms; under SCHED_FIFO it stayed at
+    10–30 µs with both (tests/view/bench_viewer.py jitter). The loops sleep most of each period,
+    and the kernel's RT throttling keeps 5 % of each core for the rest. Threads started
+    afterwards (Zenoh's) inherit the policy. Without the privilege the nice value is asked for
+    alone, and without that the device runs at normal priority and says so."""
     try:
         os.setpriority(os.PRIO_PROCESS, 0, nice)
     except OSError as error:
         logger.info("%s: normal priority (nice %d refused: %s)", name, nice, error.strerror)
+        return
+    if nice < 0:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(REALTIME))
+        except (OSError, AttributeError) as error:  # AttributeError: no SCHED_FIFO here
+            logger.info("%s: nice %d, not real-time (%s)", name, nice, error)
+        else:
+            logger.info("%s: real-time loop (SCHED_FIFO %d)", name, REALTIME)
