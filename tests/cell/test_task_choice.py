@@ -19,6 +19,7 @@ from cellctl.cell.config import load_cell
 from cellctl.cell.daemon import PhaseControl
 from cellctl.cell.run import RunOptions, run_cell
 from cellctl.devices.streams import MOTION_CHOICE, NOTICE, TASK_CHOICE
+from cellctl.planning.motion_switch import BLEND_S
 from cellctl.tasks import task_text
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -74,7 +75,9 @@ def test_chosen_tasks_and_motions_are_checked_then_run_and_bad_ones_refused(
             still = json.dumps({"kind": "still"})
             state["motions"].put(MotionChoice(stamp=clock.now(), name="still", motion=still))
             return
-        elif len(sent) == 3 and any(d == "plotter" for d, _ in notices):
+        elif len(sent) == 3 and any(
+            d == "plotter" and clock.now() > n.stamp + BLEND_S for d, n in notices
+        ):  # the palette still: a line drawn while the blend carries it off costs mm (not done)
             text = task_text(first)._replace(name="line2", toml=LINE.format(half=10.0))
             sent.append(text.name)
         elif len(sent) == 4 and any(n.task == "line2" for d, n in notices if d == "robot"):

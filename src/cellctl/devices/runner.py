@@ -32,7 +32,7 @@ STATUS_PERIOD = 1.0  # [s] between heartbeats
 PRIORITY = -10  # nice value asked for: a device's loop keeps its period on a busy machine
 REALTIME = 10  # SCHED_FIFO priority of a loop that asks for a negative nice, if permitted
 BACKGROUND = 5  # nice value of a device that must yield to the others (a simulated rig)
-SETUP = 15  # nice value while a device imports and builds itself, when it may return from it
+SETUP = 5  # nice value while a device imports and builds itself, when it may return from it
 SHUTDOWN_TIMEOUT = 10.0  # [s] a device that cannot reach a safe state by then is left anyway
 
 
