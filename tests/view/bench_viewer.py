@@ -16,7 +16,8 @@ with the viewer attached and a headless chromium: the page's ready time (from th
 start to the arm's pixels on the canvas), the scene updates per second while the cell draws.
 
 `ready`: the target's measure, from `cellctl run cells/fixtureless.toml --view` starting to
-its page served, loaded, its E-STOP shown and the arm drawn (median and max over `--runs`).
+its page served, loaded, its E-STOP shown and the arm drawn (median and max over `--runs`), in
+a freshly started browser and in one that has shown another WebGL page before.
 
 `screenshot`: docs/img/viewer.png, a recording replayed and paused 7 s into the drawing.
 """
@@ -208,47 +209,72 @@ def cell_run(screenshot: Path | None) -> None:
 
 
 def page_ready(runs: int) -> None:
-    """The target's own measure, `runs` times: from `cellctl run cells/fixtureless.toml --view`
-    starting to the page served, loaded, its E-STOP shown and the arm's pixels on the canvas,
-    in a headless chromium started (idle, on about:blank) before the command, as an
-    operator's browser would be; the cell starts its devices meanwhile."""
+    """The target's own measure, `runs` times in each of two browsers: from `cellctl run
+    cells/fixtureless.toml --view` starting to the page served, loaded, its E-STOP shown and
+    the arm's pixels on the canvas. Each run has a headless chromium of its own, idle on
+    about:blank when the command starts: "fresh", just started; "warmed", having shown another
+    WebGL page first (a bare viser page, not the viewer), as an operator's running browser
+    has. The cell starts its devices meanwhile."""
+    stages = ("served", "loaded", "E-STOP shown", "arm drawn")
+    times: dict[str, list[list[float]]] = {"fresh": [], "warmed": []}
+    for _ in range(runs):
+        for browser_kind, rows in times.items():
+            with browser.chromium() as driver:
+                if browser_kind == "warmed":
+                    _show_another_webgl_page(driver)
+                row = _page_ready_once(driver)
+            rows.append(row)
+            named = "  ".join(f"{name} {t:.2f} s" for name, t in zip(stages, row, strict=True))
+            print(f"{browser_kind:<7} {named}")
+    for browser_kind, rows in times.items():
+        columns = np.array(rows).T
+        print(f"{browser_kind} browser, {runs} runs, after `cellctl run … --view` started:")
+        for name, column in zip(stages, columns, strict=True):
+            print(f"  {name:<13} median {np.median(column):5.2f} s  max {column.max():5.2f} s")
+
+
+def _show_another_webgl_page(driver: Any) -> None:
+    import viser
+
+    server = viser.ViserServer(port=free_port_block(1), verbose=False)
+    try:
+        server.scene.add_box("/box", color=(232, 118, 26), dimensions=(0.3, 0.3, 0.6))
+        driver.get(f"http://127.0.0.1:{server.get_port()}/")
+        browser.wait_for(lambda: browser.arm_pixels(driver) > 500, 60, "the other page")
+    finally:
+        server.stop()
+
+
+def _page_ready_once(driver: Any) -> list[float]:
+    """[s] served, loaded, E-STOP shown, arm drawn, after the command started."""
     import urllib.request
 
     from cellctl.cell.config import load_cell
 
-    stages = ("served", "loaded", "E-STOP shown", "arm drawn")
-    times: list[list[float]] = []
-    with browser.chromium() as driver:
-        for _ in range(runs):
-            cell = load_cell(ROOT / "cells" / "fixtureless.toml")
-            port, view_port = free_port_block(len(cell.devices) + 1), free_port_block(1)
-            url = f"http://127.0.0.1:{view_port}/"
-            driver.get("about:blank")
-            started = time.monotonic()
-            run = subprocess.Popen(
-                [sys.executable, "-m", "cellctl", "run", str(cell.path), "--view", "--view-port",
-                 str(view_port), "--port", str(port), "--no-progress", "--duration", "15",
-                 "--no-compare-uncorrected", "--run-dir", "/tmp/viewbench"],
-                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-            )  # fmt: skip
-            try:
-                browser.wait_for(lambda u=url: _answers(u, urllib.request), 30, "the server")
-                row = [time.monotonic() - started]
-                driver.get(url)
-                row.append(time.monotonic() - started)
-                browser.button(driver, ESTOP_LABEL)
-                row.append(time.monotonic() - started)
-                browser.wait_for(lambda: browser.arm_pixels(driver) > browser.ARM_PIXELS, 60, "arm")
-                row.append(time.monotonic() - started)
-            finally:
-                run.terminate()
-                run.wait(timeout=60)
-            times.append(row)
-            print("  ".join(f"{name} {t:.2f} s" for name, t in zip(stages, row, strict=True)))
-    columns = np.array(times).T
-    print(f"over {runs} runs, after `cellctl run … --view` started (median, max):")
-    for name, column in zip(stages, columns, strict=True):
-        print(f"  {name:<13} {np.median(column):5.2f} s  {column.max():5.2f} s")
+    cell = load_cell(ROOT / "cells" / "fixtureless.toml")
+    port, view_port = free_port_block(len(cell.devices) + 1), free_port_block(1)
+    url = f"http://127.0.0.1:{view_port}/"
+    driver.get("about:blank")
+    started = time.monotonic()
+    run = subprocess.Popen(
+        [sys.executable, "-m", "cellctl", "run", str(cell.path), "--view", "--view-port",
+         str(view_port), "--port", str(port), "--no-progress", "--duration", "15",
+         "--no-compare-uncorrected", "--run-dir", "/tmp/viewbench"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    try:
+        browser.wait_for(lambda: _answers(url, urllib.request), 30, "the viewer's server")
+        row = [time.monotonic() - started]
+        driver.get(url)
+        row.append(time.monotonic() - started)
+        browser.button(driver, ESTOP_LABEL)
+        row.append(time.monotonic() - started)
+        browser.wait_for(lambda: browser.arm_pixels(driver) > browser.ARM_PIXELS, 60, "the arm")
+        row.append(time.monotonic() - started)
+    finally:
+        run.terminate()
+        run.wait(timeout=60)
+    return row
 
 
 def _answers(url: str, request: Any) -> bool:  # request: urllib.request
