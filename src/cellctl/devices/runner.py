@@ -134,10 +134,10 @@ def loop_priority(name: str, nice: int) -> None:
     A loop that asks for a negative nice runs SCHED_FIFO at priority REALTIME where the process
     may: a nice value only weighs its share of the CPU, and on an EEVDF kernel (Linux ≥ 6.6) a
     nice −10 loop that wakes still waits for whatever runs — a viewer process took the servo's
-    p99 period error from 0.16 to 0.9 ms, a browser to 1.5 ms; under SCHED_FIFO it stayed at
-    10–30 µs with both (tests/view/bench_viewer.py jitter). The loops sleep most of each period,
-    and the kernel's RT throttling keeps 5 % of each core for the rest. Threads started
-    afterwards (Zenoh's) inherit the policy. Without the privilege the nice value is asked for
+    p99 period error from 0.16 to 0.9 ms, a browser to 1.5 ms; under SCHED_FIFO it stayed
+    within 0–30 µs a round with both (tests/view/bench_viewer.py jitter). The loops sleep most
+    of each period, and the kernel's RT throttling keeps 5 % of each core for the rest. Threads
+    started afterwards (Zenoh's) inherit the policy. Without the privilege the nice value is asked for
     alone, and without that the device runs at normal priority and says so."""
     try:
         os.setpriority(os.PRIO_PROCESS, 0, nice)
