@@ -137,8 +137,8 @@ def loop_priority(name: str, nice: int) -> None:
     p99 period error from 0.16 to 0.9 ms, a browser to 1.5 ms; under SCHED_FIFO it stayed
     within 0–30 µs a round with both (tests/view/bench_viewer.py jitter). The loops sleep most
     of each period, and the kernel's RT throttling keeps 5 % of each core for the rest. Threads
-    started afterwards (Zenoh's) inherit the policy. Without the privilege the nice value is asked for
-    alone, and without that the device runs at normal priority and says so."""
+    started afterwards (Zenoh's) inherit the policy. Without the privilege the nice value is
+    asked for alone, and without that the device runs at normal priority and says so."""
     try:
         os.setpriority(os.PRIO_PROCESS, 0, nice)
     except OSError as error:
