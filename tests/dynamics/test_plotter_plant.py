@@ -198,3 +198,24 @@ def test_a_program_changed_while_moving_is_blended_into_without_a_jump() -> None
     # after the blend it is the line program, run from the change
     t_end = steps[-1].t
     np.testing.assert_allclose(programmed[-1], line.X_WP(t_end - switched.at)[:2, 3], atol=1e-9)
+
+
+def test_the_blend_keeps_the_acceleration_continuous_at_both_ends() -> None:
+    from cellctl.planning.motion_switch import BLEND_S, SwitchedMotion
+
+    arc = PaletteMotion(kind="arc", speed=0.05, extent=0.04, turn_rate=0.5)
+    still = PaletteMotion(kind="still")
+    at = 3.0
+    switched = SwitchedMotion(arc, still, at=at)
+    h = 1e-3
+
+    def acceleration(t: float) -> np.ndarray:
+        p = [switched.X_WP(t + k * h)[:2, 3] for k in (-1, 0, 1)]
+        return (p[2] - 2.0 * p[1] + p[0]) / h**2
+
+    for edge in (at, at + BLEND_S):
+        # one step of 4 h across the edge changes the acceleration no more than one step
+        # beside it: no jump (a cubic smoothstep's ends jump by 6·|Δp|/T², here ≈ 0.1 m/s²)
+        across = np.linalg.norm(acceleration(edge + 2 * h) - acceleration(edge - 2 * h))
+        beside = np.linalg.norm(acceleration(edge - 2 * h) - acceleration(edge - 6 * h))
+        assert across < 3.0 * beside + 2e-3, (edge, across, beside)
