@@ -71,3 +71,30 @@ def test_late_ticks_wait_then_judge_on_the_wall_clock(
     assert "judged late" in verdicts[first]
     # ... as soon as the newest arrival is older than the limit (25 ms), not 40 ms late.
     assert first * 1e-3 == pytest.approx(device._watchdog.limit, abs=2e-3)
+
+
+def test_a_catch_up_is_late_by_the_wall_clock_not_by_its_ticks(
+    device: RobotDevice, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    feed(device, 1.0)  # the last sample arrived at ≈ 1.005 s; then the process stalled
+    # 30 ticks caught up in 1.5 ms of wall time, 40 ms behind: the samples of the stall still
+    # wait for the GIL, nothing is queued yet. 30 ms of ticks, but 1.5 ms of lateness.
+    for k in range(30):
+        t = 1.006 + k * 1e-3
+        at(monkeypatch, 1.046 + k * 5e-5)
+        assert device._tracker_stale(t) == "", k
+
+
+def test_a_sample_queued_while_the_loop_yields_takes_the_stop_back(
+    device: RobotDevice, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    feed(device, 1.0)
+    at(monkeypatch, 1.04)
+    queued: Any = device._samples
+    # The bus's callback gets the GIL while the loop sleeps its grace: the sample is queued.
+    monkeypatch.setattr(robot_device.time, "sleep", lambda _s: queued.append((1.04, sample(1.035))))
+    assert device._tracker_stale(1.04) == ""
+    # Without one, the verdict stands.
+    queued.clear()
+    monkeypatch.setattr(robot_device.time, "sleep", lambda _s: None)
+    assert "no sample arrived" in device._tracker_stale(1.04)

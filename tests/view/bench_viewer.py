@@ -29,6 +29,7 @@ import json
 import subprocess
 import sys
 import time
+import urllib.request
 from pathlib import Path
 from typing import Any
 
@@ -247,8 +248,6 @@ def _show_another_webgl_page(driver: Any) -> None:
 
 def _page_ready_once(driver: Any) -> list[float]:
     """[s] served, loaded, E-STOP shown, arm drawn, after the command started."""
-    import urllib.request
-
     from cellctl.cell.config import load_cell
 
     cell = load_cell(ROOT / "cells" / "fixtureless.toml")
@@ -263,7 +262,7 @@ def _page_ready_once(driver: Any) -> list[float]:
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
     )  # fmt: skip
     try:
-        browser.wait_for(lambda: _answers(url, urllib.request), 30, "the viewer's server")
+        browser.wait_for(lambda: _answers(url), 30, "the viewer's server")
         row = [time.monotonic() - started]
         driver.get(url)
         row.append(time.monotonic() - started)
@@ -277,9 +276,9 @@ def _page_ready_once(driver: Any) -> list[float]:
     return row
 
 
-def _answers(url: str, request: Any) -> bool:  # request: urllib.request
+def _answers(url: str) -> bool:
     try:
-        with request.urlopen(url, timeout=0.5) as response:
+        with urllib.request.urlopen(url, timeout=0.5) as response:
             response.read()
     except OSError:
         return False

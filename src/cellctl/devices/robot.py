@@ -22,6 +22,7 @@ from __future__ import annotations
 import logging
 import math
 import threading
+import time
 from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -68,6 +69,7 @@ logger = logging.getLogger("cellctl.devices.robot")
 
 MODE_PERIOD = 1.0  # [s] between repeated mode messages
 ON_TIME_S = 0.003  # [s] a tick run within this of its time is on time
+GRACE_S = 0.001  # [s] the bus's callbacks are let run this long before a stale-tracker stop
 LATE_WARNING_S = 0.01  # [s] behind the wall clock: logged (the plant then catches up in bulk)
 
 
@@ -157,7 +159,7 @@ class RobotDevice:
             f"{c.tracker}/{POSE}", period, n_periods=c.stale_periods, latency=c.tracker_latency_s
         )
         self.late_ticks = 0
-        self._late_since: float | None = None  # [s] tick time the ticks began running late
+        self._late_since: float | None = None  # [s] wall time the ticks began running late
         self._events: deque[str] = deque()  # stop reasons from bus threads
         self._commands: deque[Command] = deque()
         self._new_tasks: deque[tuple[str, TaskPath]] = deque()  # (name, path) parsed off-loop
@@ -261,22 +263,37 @@ class RobotDevice:
         self._publish_mode(t)
 
     def _tracker_stale(self, t: float) -> str:
-        """Why the tracker stream is stale at tick time t ("" if it is not).
+        """Why the tracker stream is stale at tick time t ("" if it is not). Before it says so,
+        this thread sleeps GRACE_S: a sample that came while the loop held the GIL is queued
+        by then, and one that arrived within the limit of now takes the verdict back."""
+        verdict = self._staleness(t)
+        if not verdict:
+            return ""
+        time.sleep(GRACE_S)
+        if self._samples and clock.now() - self._samples[-1][0] <= self._watchdog.limit:
+            return ""
+        return verdict
+
+    def _staleness(self, t: float) -> str:
+        """The verdict on the samples queued so far.
 
         A tick run late, catching up after this process itself was held off the CPU, cannot
         judge the tracker at its own time: the samples that came meanwhile wait behind it on the
         GIL, their arrival stamped late. It is judged on ticks run on time; and if the ticks
         have been late for longer than the stale limit, on the wall clock against the newest
         sample that has arrived at all, fed or still queued — a starved robot still stops on
-        a tracker that has really gone quiet."""
+        a tracker that has really gone quiet. How long the ticks have been late is wall time
+        too: a catch-up runs many ticks a millisecond, and counted in tick time it used to
+        reach the limit before the samples that had come meanwhile got the GIL (a stop on
+        "no sample for 26.9 ms" in a full test run, the robot 10 ms behind just before)."""
         now = clock.now()
         if now - t < ON_TIME_S:
             self._late_since = None
             health = self._watchdog.check(t)
             return health.reason if health.stale else ""
         if self._late_since is None:
-            self._late_since = t
-        if t - self._late_since <= self._watchdog.limit:
+            self._late_since = now
+        if now - self._late_since <= self._watchdog.limit:
             return ""
         health = self._watchdog.check(now)
         queued = now - self._samples[-1][0] if self._samples else math.inf
