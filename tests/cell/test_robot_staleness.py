@@ -94,6 +94,10 @@ def test_a_sample_queued_while_the_loop_yields_takes_the_stop_back(
     # The bus's callback gets the GIL while the loop sleeps its grace: the sample is queued.
     monkeypatch.setattr(robot_device.time, "sleep", lambda _s: queued.append((1.04, sample(1.035))))
     assert device._tracker_stale(1.04) == ""
+    # One that arrives now but was stamped long ago (a tracker re-sending old data) does not.
+    queued.clear()
+    monkeypatch.setattr(robot_device.time, "sleep", lambda _s: queued.append((1.04, sample(1.0))))
+    assert "no sample arrived" in device._tracker_stale(1.04)
     # Without one, the verdict stands.
     queued.clear()
     monkeypatch.setattr(robot_device.time, "sleep", lambda _s: None)

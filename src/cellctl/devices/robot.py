@@ -265,13 +265,18 @@ class RobotDevice:
     def _tracker_stale(self, t: float) -> str:
         """Why the tracker stream is stale at tick time t ("" if it is not). Before it says so,
         this thread sleeps GRACE_S: a sample that came while the loop held the GIL is queued
-        by then, and one that arrived within the limit of now takes the verdict back."""
+        by then, and one fresh by both of the watchdog's measures (arrived within its limit of
+        now, stamped within its stamp limit) takes the verdict back — not one that arrived
+        late with an old stamp, or a tracker re-sending old data would never stop the robot."""
         verdict = self._staleness(t)
         if not verdict:
             return ""
         time.sleep(GRACE_S)
-        if self._samples and clock.now() - self._samples[-1][0] <= self._watchdog.limit:
-            return ""
+        if self._samples:
+            arrival, newest = self._samples[-1]
+            now, dog = clock.now(), self._watchdog
+            if now - arrival <= dog.limit and now - newest.stamp <= dog.stamp_limit:
+                return ""
         return verdict
 
     def _staleness(self, t: float) -> str:
