@@ -115,9 +115,10 @@ def setup_priority(loop_nice: int) -> None:
     """Yield the CPU while this process imports and builds its device (nice SETUP), if it has
     the privilege to come back to `loop_nice` for the loop: a device's set-up is not
     time-critical, and it should not take the cores from what already runs — the other
-    devices' loops, or the operator's browser loading the viewer, which the cell's start
-    otherwise held back by 1–3 s on two cores. Without the privilege it stays as it is.
-    (On Linux the nice value is per thread: call this before the first thread starts.)"""
+    devices' loops, or the operator's browser loading the viewer, whose E-STOP the cell's
+    start at normal priority held back by about 1–1.5 s on two cores. Without the privilege it
+    stays as it is. (On Linux the nice value is per thread, and a thread inherits its
+    creator's: call this before the threads it should cover start.)"""
     if loop_nice >= SETUP:
         return
     current = os.getpriority(os.PRIO_PROCESS, 0)
