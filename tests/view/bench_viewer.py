@@ -17,7 +17,8 @@ start to the arm's pixels on the canvas), the scene updates per second while the
 
 `ready`: the target's measure, from `cellctl run cells/fixtureless.toml --view` starting to
 its page served, loaded, its E-STOP shown and the arm drawn (median and max over `--runs`), in
-a freshly started browser and in one that has shown another WebGL page before.
+a freshly started browser and in one that has shown another WebGL page before. The page times
+the last two by its own clock (`browser.PageClock`).
 
 `screenshot`: docs/img/viewer.png, a recording replayed and paused 7 s into the drawing.
 """
@@ -215,7 +216,10 @@ def page_ready(runs: int) -> None:
     the arm's pixels on the canvas. Each run has a headless chromium of its own, idle on
     about:blank when the command starts: "fresh", just started; "warmed", having shown another
     WebGL page first (a bare viser page, not the viewer), as an operator's running browser
-    has. The cell starts its devices meanwhile."""
+    has. The cell starts its devices meanwhile.
+
+    The page times its E-STOP and its arm by its own clock (`browser.PageClock`): a WebDriver
+    poll waits behind the page's scripts, and a screenshot poll takes the page's CPU."""
     stages = ("served", "loaded", "E-STOP shown", "arm drawn")
     times: dict[str, list[list[float]]] = {"fresh": [], "warmed": []}
     for _ in range(runs):
@@ -225,8 +229,8 @@ def page_ready(runs: int) -> None:
                     _show_another_webgl_page(driver)
                 row = _page_ready_once(driver)
             rows.append(row)
-            named = "  ".join(f"{name} {t:.2f} s" for name, t in zip(stages, row, strict=True))
-            print(f"{browser_kind:<7} {named}")
+            named = "  ".join(f"{name} {t:.2f}" for name, t in zip(stages, row, strict=True))
+            print(f"{browser_kind:<7} {named} s")
     for browser_kind, rows in times.items():
         columns = np.array(rows).T
         print(f"{browser_kind} browser, {runs} runs, after `cellctl run … --view` started:")
@@ -247,33 +251,37 @@ def _show_another_webgl_page(driver: Any) -> None:
 
 
 def _page_ready_once(driver: Any) -> list[float]:
-    """[s] served, loaded, E-STOP shown, arm drawn, after the command started."""
+    """[s] after the command started: served, loaded, E-STOP shown and arm drawn (the last two
+    by the page's clock)."""
     from cellctl.cell.config import load_cell
 
     cell = load_cell(ROOT / "cells" / "fixtureless.toml")
     port, view_port = free_port_block(len(cell.devices) + 1), free_port_block(1)
     url = f"http://127.0.0.1:{view_port}/"
     driver.get("about:blank")
-    started = time.monotonic()
-    run = subprocess.Popen(
-        [sys.executable, "-m", "cellctl", "run", str(cell.path), "--view", "--view-port",
-         str(view_port), "--port", str(port), "--no-progress", "--duration", "15",
-         "--no-compare-uncorrected", "--run-dir", "/tmp/viewbench"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-    )  # fmt: skip
-    try:
-        browser.wait_for(lambda: _answers(url), 30, "the viewer's server")
-        row = [time.monotonic() - started]
-        driver.get(url)
-        row.append(time.monotonic() - started)
-        browser.button(driver, ESTOP_LABEL)
-        row.append(time.monotonic() - started)
-        browser.wait_for(lambda: browser.arm_pixels(driver) > browser.ARM_PIXELS, 60, "the arm")
-        row.append(time.monotonic() - started)
-    finally:
-        run.terminate()
-        run.wait(timeout=60)
-    return row
+    with browser.page_clock(driver, ESTOP_LABEL) as clock:
+        started = time.time()  # the page's clock is the epoch's
+        run = subprocess.Popen(
+            [sys.executable, "-m", "cellctl", "run", str(cell.path), "--view", "--view-port",
+             str(view_port), "--port", str(port), "--no-progress", "--duration", "15",
+             "--no-compare-uncorrected", "--run-dir", "/tmp/viewbench"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        )  # fmt: skip
+        try:
+            browser.wait_for(lambda: _answers(url), 30, "the viewer's server", poll=0.01)
+            served = time.time() - started
+            driver.get(url)
+            loaded = time.time() - started
+            # Cheap polls of the page's marks: no screenshots competing with the page for the CPU
+            marks = browser.wait_for(
+                lambda: {"button", "arm"} <= (m := clock.times()).keys() and m, 60, "the page"
+            )
+            browser.button(driver, ESTOP_LABEL)  # what the page marked is there
+            assert browser.arm_pixels(driver) > browser.ARM_PIXELS, "the arm marked, not shown"
+        finally:
+            run.terminate()
+            run.wait(timeout=60)
+    return [served, loaded, *(marks[name] - started for name in ("button", "arm"))]
 
 
 def _answers(url: str) -> bool:

@@ -8,6 +8,7 @@ arm's orange to a loose colour test)."""
 from __future__ import annotations
 
 import io
+import json
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -121,3 +122,83 @@ def tab(driver: WebDriver, label: str) -> Any:
 
 def page_text(driver: WebDriver) -> str:
     return str(driver.execute_script("return document.body.innerText"))
+
+
+# The page's own clock, for timing the page (bench_viewer.py ready). A WebDriver command runs on
+# the page's main thread, so a poll from here waits behind the client's long script tasks: it
+# saw the E-STOP 0.5–0.8 s after the page had it. The page marks instead, on its own thread and
+# clock: the button in the DOM (then one animation frame, so laid out for the next paint), and
+# the arm's pixels in the 3-D canvas (`arm_mask`'s test, every 30 ms, at half resolution; the
+# WebGL context keeps its drawing buffer so that it can be read back).
+_PAGE_CLOCK = """
+(() => {
+  const label = %s, armPixels = %d, marks = {};
+  window.__pageClock = marks;
+  const mark = (name) => {
+    if (!(name in marks)) marks[name] = performance.timeOrigin + performance.now();
+  };
+  const getContext = HTMLCanvasElement.prototype.getContext;
+  HTMLCanvasElement.prototype.getContext = function (kind, attributes) {
+    if (String(kind).startsWith('webgl')) attributes = {...attributes, preserveDrawingBuffer: true};
+    return getContext.call(this, kind, attributes);
+  };
+  const probe = document.createElement('canvas');
+  const probe2d = probe.getContext('2d', {willReadFrequently: true});
+  const look = () => {
+    if (!('button' in marks)) {
+      for (const b of document.querySelectorAll('button')) {
+        if (b.textContent.trim() === label) { requestAnimationFrame(() => mark('button')); break; }
+      }
+    }
+    let view = null;
+    for (const c of document.querySelectorAll('canvas')) {
+      if (view === null || c.width * c.height > view.width * view.height) view = c;
+    }
+    if (view === null || view.width < 2 || view.height < 2) return;
+    probe.width = view.width >> 1; probe.height = view.height >> 1;
+    probe2d.drawImage(view, 0, 0, probe.width, probe.height);
+    const d = probe2d.getImageData(0, 0, probe.width, probe.height).data;
+    let n = 0;
+    for (let i = 0; i < d.length; i += 4) {
+      const r = d[i], g = d[i + 1], b = d[i + 2];
+      if (r > 110 && r - g > 40 && g - b > 25 && r - b > 90) n++;
+    }
+    if (4 * n > armPixels) mark('arm');
+  };
+  const timer = setInterval(() => {
+    look();
+    if ('button' in marks && 'arm' in marks) clearInterval(timer);
+  }, 30);
+})();
+"""
+
+
+class PageClock:
+    """Marks, on the page's own clock, when the page first showed the button labelled `label`
+    and the arm (more than ARM_PIXELS of `arm_mask`'s pixels): `times()`, as epoch seconds
+    (time.time()). Installed for the pages loaded while it is open; `close` removes it."""
+
+    def __init__(self, driver: WebDriver, label: str) -> None:
+        self._driver = driver
+        source = _PAGE_CLOCK % (json.dumps(label), ARM_PIXELS)
+        added = driver.execute_cdp_cmd("Page.addScriptToEvaluateOnNewDocument", {"source": source})
+        self._identifier = added["identifier"]
+
+    def times(self) -> dict[str, float]:
+        """{"button": t, "arm": t} [s since the epoch], each once the page has seen it."""
+        marks = self._driver.execute_script("return window.__pageClock || {}")
+        return {name: float(ms) / 1e3 for name, ms in marks.items()}
+
+    def close(self) -> None:
+        self._driver.execute_cdp_cmd(
+            "Page.removeScriptToEvaluateOnNewDocument", {"identifier": self._identifier}
+        )
+
+
+@contextmanager
+def page_clock(driver: WebDriver, label: str) -> Iterator[PageClock]:
+    clock = PageClock(driver, label)
+    try:
+        yield clock
+    finally:
+        clock.close()

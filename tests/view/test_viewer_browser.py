@@ -23,6 +23,7 @@ from tests.view.browser import arm_mask, arm_pixels, canvas_rgb, page_text, wait
 from cellctl.bus.config import BusConfig
 from cellctl.bus.messages import EStop, JointState, RobotMode
 from cellctl.view import Viewer, start_replay, start_viewer
+from cellctl.view._panels import ESTOP_LABEL
 
 READY_BOUND_S = 30.0  # [s] the test's bound on page ready on a busy machine; target 3 s (docs)
 WAIT_S = 15.0  # [s] for anything else the page or the bus should show
@@ -91,6 +92,41 @@ def test_the_page_shows_the_arm_moving_with_its_ink_and_status(
         np.testing.assert_allclose(picture.error_mm, 1e3 * fake_cell.ERROR_M, atol=2e-3)
     finally:
         viewer.close()
+
+
+def test_the_page_clock_marks_the_estop_and_the_arm_as_the_screenshots_see_them(
+    driver: WebDriver, cell: fake_cell.FakeCell
+) -> None:
+    """The page-ready bench times the page by its own clock (`browser.PageClock`): its marks
+    come no later than a poll from here sees the same, and no arm is marked on a page without
+    one."""
+    for draw_arm in (True, False):
+        viewer = start_viewer(
+            BusConfig.connector(cell.port),
+            fake_cell.CELL,
+            port=free_port_block(1),
+            X_BW=fake_cell.X_BW,
+            X_BS=fake_cell.X_BS,
+            draw_arm=draw_arm,
+        )
+        try:
+            with browser.page_clock(driver, ESTOP_LABEL) as clock:
+                driver.get(viewer.url)
+                browser.button(driver, ESTOP_LABEL)
+                seen = time.time()
+                marks = wait_for(lambda: "button" in (m := clock.times()) and m, 1.0, "the mark")
+                assert marks["button"] <= seen + 0.1  # one frame after the DOM has it, at most
+                if draw_arm:
+                    wait_for(lambda: arm_pixels(driver) > browser.ARM_PIXELS, READY_BOUND_S, "arm")
+                    seen = time.time()
+                    marks = wait_for(lambda: "arm" in (m := clock.times()) and m, 1.0, "the mark")
+                    assert marks["button"] < marks["arm"] <= seen
+                else:
+                    time.sleep(3.0)  # the scene is up, and drawn many times over
+                    assert arm_pixels(driver) < browser.ARM_PIXELS  # (the software-GL notice's bar)
+                    assert "arm" not in clock.times()
+        finally:
+            viewer.close()
 
 
 def test_the_pages_estop_stops_the_robot_as_seen_on_the_bus(
