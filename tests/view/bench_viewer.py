@@ -2,7 +2,7 @@
 
     python tests/view/bench_viewer.py jitter [--seconds 15]     # servo jitter ± a browser
     python tests/view/bench_viewer.py cell
-    python tests/view/bench_viewer.py ready [--runs 5]
+    python tests/view/bench_viewer.py ready [--runs 5] [--view-wait 3 0]
     python tests/view/bench_viewer.py screenshot runs/fixtureless-calibrated.mcap
 
 `jitter`: a fake cell (`fake_cell`, the real streams at their rates) in its own process; a
@@ -210,47 +210,66 @@ def cell_run(screenshot: Path | None) -> None:
         run.wait(timeout=120)
 
 
-def page_ready(runs: int) -> None:
+def page_ready(runs: int, waits: list[float]) -> None:
     """The target's own measure, `runs` times in each of two browsers: from `cellctl run
     cells/fixtureless.toml --view` starting to the page served, loaded, its E-STOP shown and
     the arm's pixels on the canvas. Each run has a headless chromium of its own, idle on
     about:blank when the command starts: "fresh", just started; "warmed", having shown another
-    WebGL page first (a bare viser page, not the viewer), as an operator's running browser
-    has. The cell starts its devices meanwhile.
+    site's WebGL page first (a plain one, no viser), as an operator's running browser has. The
+    command starts the cell once the page has drawn itself, or after --view-wait without a
+    page; each of `waits` is run in turn, run by run (0: the cell starts at once).
 
     The page times its E-STOP and its arm by its own clock (`browser.PageClock`): a WebDriver
     poll waits behind the page's scripts, and a screenshot poll takes the page's CPU."""
     stages = ("served", "loaded", "E-STOP shown", "arm drawn")
-    times: dict[str, list[list[float]]] = {"fresh": [], "warmed": []}
+    kinds = [(wait, kind) for wait in waits for kind in ("fresh", "warmed")]
+    times: dict[tuple[float, str], list[list[float]]] = {key: [] for key in kinds}
     for _ in range(runs):
-        for browser_kind, rows in times.items():
+        for wait, browser_kind in kinds:
             with browser.chromium() as driver:
                 if browser_kind == "warmed":
                     _show_another_webgl_page(driver)
-                row = _page_ready_once(driver)
-            rows.append(row)
+                row = _page_ready_once(driver, wait)
+            times[wait, browser_kind].append(row)
             named = "  ".join(f"{name} {t:.2f}" for name, t in zip(stages, row, strict=True))
-            print(f"{browser_kind:<7} {named} s")
-    for browser_kind, rows in times.items():
+            print(f"--view-wait {wait:g} {browser_kind:<7} {named} s")
+    for (wait, browser_kind), rows in times.items():
         columns = np.array(rows).T
-        print(f"{browser_kind} browser, {runs} runs, after `cellctl run … --view` started:")
+        print(
+            f"{browser_kind} browser, --view-wait {wait:g}, {runs} runs, after the command started:"
+        )
         for name, column in zip(stages, columns, strict=True):
             print(f"  {name:<13} median {np.median(column):5.2f} s  max {column.max():5.2f} s")
 
 
+# A page of another site that draws with WebGL: one orange triangle, no viser (so no script of
+# the viewer's is in the browser's caches).
+_WEBGL_PAGE = """<canvas id=c width=600 height=400></canvas><script>
+const gl = document.getElementById('c').getContext('webgl');
+const shader = (kind, text) => {
+  const s = gl.createShader(kind); gl.shaderSource(s, text); gl.compileShader(s); return s;
+};
+const program = gl.createProgram();
+gl.attachShader(program, shader(gl.VERTEX_SHADER,
+  'attribute vec2 p; void main() { gl_Position = vec4(p, 0.0, 1.0); }'));
+gl.attachShader(program, shader(gl.FRAGMENT_SHADER,
+  'precision mediump float; void main() { gl_FragColor = vec4(0.91, 0.46, 0.1, 1.0); }'));
+gl.linkProgram(program); gl.useProgram(program);
+gl.bindBuffer(gl.ARRAY_BUFFER, gl.createBuffer());
+gl.bufferData(gl.ARRAY_BUFFER, new Float32Array([-1, -1, 1, -1, 0, 1]), gl.STATIC_DRAW);
+gl.enableVertexAttribArray(0); gl.vertexAttribPointer(0, 2, gl.FLOAT, false, 0, 0);
+gl.drawArrays(gl.TRIANGLES, 0, 3);
+</script>"""
+
+
 def _show_another_webgl_page(driver: Any) -> None:
-    import viser
+    import base64
 
-    server = viser.ViserServer(port=free_port_block(1), verbose=False)
-    try:
-        server.scene.add_box("/box", color=(232, 118, 26), dimensions=(0.3, 0.3, 0.6))
-        driver.get(f"http://127.0.0.1:{server.get_port()}/")
-        browser.wait_for(lambda: browser.arm_pixels(driver) > 500, 60, "the other page")
-    finally:
-        server.stop()
+    driver.get("data:text/html;base64," + base64.b64encode(_WEBGL_PAGE.encode()).decode())
+    browser.wait_for(lambda: browser.arm_pixels(driver) > 500, 60, "the other page")
 
 
-def _page_ready_once(driver: Any) -> list[float]:
+def _page_ready_once(driver: Any, wait: float) -> list[float]:
     """[s] after the command started: served, loaded, E-STOP shown and arm drawn (the last two
     by the page's clock)."""
     from cellctl.cell.config import load_cell
@@ -264,7 +283,7 @@ def _page_ready_once(driver: Any) -> list[float]:
         run = subprocess.Popen(
             [sys.executable, "-m", "cellctl", "run", str(cell.path), "--view", "--view-port",
              str(view_port), "--port", str(port), "--no-progress", "--duration", "15",
-             "--no-compare-uncorrected", "--run-dir", "/tmp/viewbench"],
+             "--no-compare-uncorrected", "--run-dir", "/tmp/viewbench", "--view-wait", str(wait)],
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
         )  # fmt: skip
         try:
@@ -328,12 +347,15 @@ def main() -> int:
     parser.add_argument("--seconds", type=float, default=8.0, help="[s] per condition and round")
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--runs", type=int, default=5, help="ready: runs of the cell")
+    parser.add_argument(
+        "--view-wait", type=float, nargs="+", default=[3.0], help="ready: [s] each, in turn"
+    )
     parser.add_argument("--screenshot", type=Path, default=None)
     args = parser.parse_args()
     if args.what == "jitter":
         jitter(args.seconds, args.rounds)
     elif args.what == "ready":
-        page_ready(args.runs)
+        page_ready(args.runs, args.view_wait)
     elif args.what == "screenshot":
         screenshot(args.recording, args.screenshot or ROOT / "docs" / "img" / "viewer.png")
     else:

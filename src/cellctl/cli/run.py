@@ -19,6 +19,7 @@ import logging
 import signal
 import sys
 import threading
+import time
 import tomllib
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -31,6 +32,14 @@ if TYPE_CHECKING:
     import viser
 
     from cellctl.cell.config import CellFile
+    from cellctl.view import FirstPage
+
+# With --view the cell's start (the daemon's imports, three device processes importing and
+# building) waits for the first page to draw itself: on two cores it took the page's CPU, and
+# the arm came 0.3 s later in a running browser, 0.6 s in a fresh one (bench_viewer.py ready).
+# The operator sees the cell from its start.
+VIEW_WAIT_S = 3.0  # [s] after the server starts: how long a first page is waited for
+PAGE_SETTLE_S = 1.5  # [s] after the first page connects: its scripts and its first frames
 
 
 def register(sub: Any) -> None:
@@ -40,6 +49,12 @@ def register(sub: Any) -> None:
     view.add_argument("--headless", action="store_true", help="no viewer (the default)")
     view.add_argument("--view", action="store_true", help="serve the live viewer in the browser")
     p.add_argument("--view-port", type=int, default=8080, help="the viewer's HTTP port")
+    p.add_argument(
+        "--view-wait",
+        type=float,
+        default=VIEW_WAIT_S,
+        help="[s] with --view, how long the cell's start waits for a first page (0: not at all)",
+    )
     p.add_argument("--duration", type=float, default=None, help="[s] stop each phase after this")
     p.add_argument("--task", type=Path, default=None, help="task file instead of the cell's")
     p.add_argument("--report", type=Path, default=None, help="write the run report (JSON)")
@@ -66,7 +81,9 @@ def _run(args: argparse.Namespace) -> int:
     if study is not None:
         return _run_study(args, study)
     # The viewer's server first (it imports viser alone): the page loads while the cell is read.
+    served_at = time.monotonic()
     server = _serve(args.view_port) if args.view else None
+    first_page = _first_page(server) if server is not None else None
     try:
         cell = _load(args)
     except BaseException:
@@ -80,6 +97,8 @@ def _run(args: argparse.Namespace) -> int:
     # linalg, ≈ 0.4 s): the page is what the operator waits for.
     viewer = _start_viewer(cell, server) if server is not None else None
     try:
+        if first_page is not None:
+            _hold_for_page(first_page, served_at, args.view_wait, interrupted)
         from cellctl.cell.run import RunOptions, run_cell
 
         options = RunOptions(
@@ -178,6 +197,29 @@ def _serve(port: int) -> viser.ViserServer:
     from cellctl.view import serve
 
     return serve(port=port)
+
+
+def _first_page(server: viser.ViserServer) -> FirstPage:
+    from cellctl.view import FirstPage
+
+    return FirstPage(server)
+
+
+def _hold_for_page(
+    first_page: FirstPage, served_at: float, wait_s: float, interrupted: threading.Event
+) -> None:
+    """The cell's start, held until the first page has drawn itself (or `wait_s` without one)."""
+    log = logging.getLogger("cellctl")
+    if not (wait_s > 0.0):
+        return
+    connected = first_page.hold(served_at, wait_s, PAGE_SETTLE_S, interrupted)
+    if connected is None:
+        log.info("no page within %.1f s: the cell starts", wait_s)
+    else:
+        log.info(
+            "a page connected %.1f s after the viewer's start: the cell starts",
+            connected - served_at,
+        )
 
 
 def _start_viewer(cell: CellFile, server: viser.ViserServer) -> Any:

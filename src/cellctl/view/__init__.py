@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from cellctl.view._picture import DeviceRow, Picture
     from cellctl.view._scene import ARM_RGB
-    from cellctl.view._server import DEFAULT_HOST, DEFAULT_PORT, serve
+    from cellctl.view._server import DEFAULT_HOST, DEFAULT_PORT, FirstPage, serve
     from cellctl.view._viewer import (
         DEFAULT_RATE_HZ,
         VIEWER_DEVICE,
@@ -41,6 +41,7 @@ _MODULES = {
     "DEFAULT_RATE_HZ": "_viewer",
     "VIEWER_DEVICE": "_viewer",
     "DeviceRow": "_picture",
+    "FirstPage": "_server",
     "Picture": "_picture",
     "Viewer": "_viewer",
     "ViewerStats": "_viewer",
@@ -56,6 +57,7 @@ __all__ = [
     "DEFAULT_RATE_HZ",
     "VIEWER_DEVICE",
     "DeviceRow",
+    "FirstPage",
     "Picture",
     "Viewer",
     "ViewerStats",

@@ -3,6 +3,9 @@ cellctl's heavier layers, so a command can have the page loading while it reads 
 
 from __future__ import annotations
 
+import threading
+import time
+
 import viser
 
 from cellctl.errors import ConfigError
@@ -11,6 +14,7 @@ DEFAULT_PORT = 8080
 DEFAULT_HOST = "127.0.0.1"  # the page can stop the robot: loopback unless asked otherwise
 CAMERA_POSITION = (0.62, -0.62, 0.45)  # [m] in B: the arm and the palette in view
 CAMERA_LOOK_AT = (0.24, 0.0, 0.12)  # [m]
+POLL_S = 0.05  # [s] how soon a wait for the first page sees a stop
 
 
 def serve(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT) -> viser.ViserServer:
@@ -25,3 +29,33 @@ def serve(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT) -> viser.ViserServ
     camera.look_at = CAMERA_LOOK_AT
     camera.up = (0.0, 0.0, 1.0)
     return server
+
+
+class FirstPage:
+    """When the first page connected to `server` (a browser's websocket), on the monotonic
+    clock: so that a command can hold its heavy start until the page has drawn itself."""
+
+    def __init__(self, server: viser.ViserServer) -> None:
+        self._connected = threading.Event()
+        self.at: float | None = None  # [s] the first connection, or None
+        server.on_client_connect(self._on_connect)  # a page already connected counts too
+
+    def _on_connect(self, _client: object) -> None:
+        if self.at is None:
+            self.at = time.monotonic()
+        self._connected.set()
+
+    def hold(
+        self, since: float, wait_s: float, settle_s: float, stop: threading.Event
+    ) -> float | None:
+        """Wait until `settle_s` after the first page connected, if one connects within
+        `wait_s` of `since` [s, monotonic]; else until `since + wait_s`. `stop` ends the wait
+        at once. The first connection's time [s, monotonic], or None."""
+        deadline = since + wait_s
+        while self.at is None:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0.0 or stop.is_set():
+                return None
+            self._connected.wait(min(remaining, POLL_S))  # and look at `stop` now and then
+        stop.wait(max(self.at + settle_s - time.monotonic(), 0.0))
+        return self.at

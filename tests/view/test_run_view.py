@@ -1,0 +1,60 @@
+"""`cellctl run CELL --view` end to end: the page it serves shows the arm in a real browser,
+the cell starts once that page has connected (the command's log says so), and the run ends
+with its report as without the viewer."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import urllib.request
+from pathlib import Path
+
+from tests.ports import free_port_block
+from tests.view import browser
+
+from cellctl.cell.config import load_cell
+
+ROOT = Path(__file__).resolve().parents[2]
+CELL = ROOT / "cells" / "fixtureless.toml"
+
+
+def _answers(url: str) -> bool:
+    try:
+        with urllib.request.urlopen(url, timeout=0.5) as response:
+            response.read()
+    except OSError:
+        return False
+    return True
+
+
+def test_run_with_view_serves_the_page_and_starts_the_cell_once_it_connected(
+    tmp_path: Path,
+) -> None:
+    browser.require_browser()
+    port = free_port_block(len(load_cell(CELL).devices) + 1)
+    view_port = free_port_block(1)
+    url = f"http://127.0.0.1:{view_port}/"
+    report = tmp_path / "r.json"
+    command = [
+        sys.executable, "-m", "cellctl", "run", str(CELL), "--view", "--view-port", str(view_port),
+        "--port", str(port), "--duration", "3", "--no-progress", "--no-compare-uncorrected",
+        "--run-dir", str(tmp_path), "--report", str(report),
+    ]  # fmt: skip
+    run = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        with browser.chromium() as driver:
+            browser.wait_for(lambda: _answers(url), 30, "the viewer's server")
+            driver.get(url)
+            browser.wait_for(lambda: browser.arm_pixels(driver) > browser.ARM_PIXELS, 30, "the arm")
+            browser.wait_for(lambda: "running" in browser.page_text(driver), 30, "the robot")
+            _, log = run.communicate(timeout=120)
+    finally:
+        if run.poll() is None:
+            run.kill()
+            run.wait()
+    assert "a page connected" in log, log
+    assert log.index("a page connected") < log.index("robot starting"), log
+    figures = json.loads(report.read_text())
+    assert figures["ended_by"].startswith("duration"), figures
+    assert figures["tip_error_rms_mm"] < 0.5
