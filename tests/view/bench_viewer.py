@@ -173,7 +173,8 @@ def cell_run(screenshot: Path | None) -> None:
         with Bus(mesh_endpoints(cell)) as bus, browser.chromium() as driver:
             bus.subscribe(f"cellctl/{cell.name}/robot/mode", RobotMode, modes.append)
             browser.wait_for(lambda: modes and modes[-1].mode == "running", 60, "the cell")
-            started = time.monotonic()
+            clock = browser.PageClock(driver, ESTOP_LABEL)
+            started = time.time()  # the page's clock is the epoch's
             viewer = start_viewer(
                 mesh_endpoints(cell),
                 cell.name,
@@ -183,13 +184,14 @@ def cell_run(screenshot: Path | None) -> None:
                 task=cell.task,
             )
             with viewer:
-                served = time.monotonic() - started
+                served = time.time() - started
                 driver.get(viewer.url)
-                loaded = time.monotonic() - started
-                browser.button(driver, ESTOP_LABEL)  # the panel is up: the page can stop the cell
-                interactive = time.monotonic() - started
-                browser.wait_for(lambda: browser.arm_pixels(driver) > browser.ARM_PIXELS, 60, "arm")
-                ready = time.monotonic() - started
+                loaded = time.time() - started
+                marks = browser.wait_for(
+                    lambda: {"button", "arm"} <= (m := clock.times()).keys() and m, 60, "the page"
+                )
+                interactive, ready = (marks[name] - started for name in ("button", "arm"))
+                clock.close()
                 browser.wait_for(lambda: len(viewer.source.ink) > 500, 60, "2 s of ink")
                 rate = viewer.stats(window_s=2.0)
                 if screenshot is not None:  # without the "software WebGL" notice
@@ -200,8 +202,8 @@ def cell_run(screenshot: Path | None) -> None:
                 picture = viewer.source.picture(time.monotonic())
         print(
             f"server up {served:.2f} s after start_viewer, page loaded {loaded:.2f} s, its E-STOP "
-            f"shown {interactive:.2f} s, the arm's pixels on the canvas {ready:.2f} s; the cell "
-            "drawing meanwhile"
+            f"shown {interactive:.2f} s, the arm's pixels on the canvas {ready:.2f} s (the page's "
+            "clock); the cell drawing meanwhile"
         )
         print(f"scene updates {rate.rate_hz:.1f} per second over 2 s while the cell draws")
         error = f"{picture.error_mm[-1]:.3f} mm" if len(picture.error_mm) else "—"
