@@ -124,12 +124,14 @@ def page_text(driver: WebDriver) -> str:
     return str(driver.execute_script("return document.body.innerText"))
 
 
-# The page's own clock, for timing the page (bench_viewer.py ready). A WebDriver command runs on
-# the page's main thread, so a poll from here waits behind the client's long script tasks: it
-# saw the E-STOP 0.5–0.8 s after the page had it. The page marks instead, on its own thread and
-# clock: the button in the DOM (then one animation frame, so laid out for the next paint), and
-# the arm's pixels in the 3-D canvas (`arm_mask`'s test, every 30 ms, at half resolution; the
-# WebGL context keeps its drawing buffer so that it can be read back).
+# The page's own clock, for timing the page (bench_viewer.py ready). Polled over WebDriver, the
+# E-STOP was seen 0.3–0.8 s after the page marked it: each poll is a round trip through
+# chromedriver into the page, queued behind the client's long script tasks, and a screenshot poll
+# takes CPU from the page it measures. The page's own script marks instead, on its clock: the
+# button in the DOM (then one animation frame: the frame that paints it), and the arm's pixels in
+# the 3-D canvas (`arm_mask`'s test, every 30 ms, at half resolution; the WebGL context keeps
+# its drawing buffer so that it can be read back). Both marks come after the frame that shows
+# them, never before.
 _PAGE_CLOCK = """
 (() => {
   const label = %s, armPixels = %d, marks = {};
