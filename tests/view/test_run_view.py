@@ -17,6 +17,7 @@ from cellctl.cell.config import load_cell
 
 ROOT = Path(__file__).resolve().parents[2]
 CELL = ROOT / "cells" / "fixtureless.toml"
+WAIT_S = 60.0  # [s] --view-wait: the cell waits for this test's page however slow the machine
 
 
 def _answers(url: str) -> bool:
@@ -40,19 +41,20 @@ def test_run_with_view_serves_the_page_and_starts_the_cell_once_it_connected(
         sys.executable, "-m", "cellctl", "run", str(CELL), "--view", "--view-port", str(view_port),
         "--port", str(port), "--duration", "3", "--no-progress", "--no-compare-uncorrected",
         "--run-dir", str(tmp_path), "--report", str(report),
+        "--view-wait", str(WAIT_S),  # a loaded machine's browser may take more than 3 s
     ]  # fmt: skip
-    run = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        with browser.chromium() as driver:
+    with browser.chromium() as driver:  # up before the command: its wait is for the page
+        run = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
             browser.wait_for(lambda: _answers(url), 30, "the viewer's server")
             driver.get(url)
             browser.wait_for(lambda: browser.arm_pixels(driver) > browser.ARM_PIXELS, 30, "the arm")
-            browser.wait_for(lambda: "running" in browser.page_text(driver), 30, "the robot")
+            browser.wait_for(lambda: "running" in browser.page_text(driver), 60, "the robot")
             _, log = run.communicate(timeout=120)
-    finally:
-        if run.poll() is None:
-            run.kill()
-            run.wait()
+        finally:
+            if run.poll() is None:
+                run.kill()
+                run.wait()
     assert "a page connected" in log, log
     assert log.index("a page connected") < log.index("robot starting"), log
     figures = json.loads(report.read_text())

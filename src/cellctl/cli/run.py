@@ -39,7 +39,7 @@ if TYPE_CHECKING:
 # the arm came 0.3 s later in a running browser, 0.6 s in a fresh one (bench_viewer.py ready).
 # The operator sees the cell from its start.
 VIEW_WAIT_S = 3.0  # [s] after the server starts: how long a first page is waited for
-PAGE_SETTLE_S = 1.5  # [s] after the first page connects: its scripts and its first frames
+PAGE_SETTLE_S = 1.5  # [s] after the first page connects (its 3-D view is up): its first frames
 
 
 def register(sub: Any) -> None:

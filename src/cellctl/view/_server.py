@@ -32,8 +32,9 @@ def serve(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT) -> viser.ViserServ
 
 
 class FirstPage:
-    """When the first page connected to `server` (a browser's websocket), on the monotonic
-    clock: so that a command can hold its heavy start until the page has drawn itself."""
+    """When the first page connected to `server`, on the monotonic clock: so that a command
+    can hold its heavy start until the page has drawn itself. viser counts a page connected
+    once its 3-D view has sent its first camera message, after the websocket opened."""
 
     def __init__(self, server: viser.ViserServer) -> None:
         self._connected = threading.Event()
