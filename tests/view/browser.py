@@ -120,6 +120,18 @@ def tab(driver: WebDriver, label: str) -> Any:
     return find(driver, f"//*[@role='tab'][normalize-space(.)='{label}']")
 
 
+def choose(driver: WebDriver, label: str, option: str) -> None:
+    """Pick `option` in the page's dropdown labelled `label` (a Mantine select: open, click)."""
+    select = find(driver, f"//label[normalize-space(.)='{label}']").get_attribute("for")
+    driver.find_element(By.ID, select).click()
+    find(driver, f"//*[@role='option'][normalize-space(.)='{option}']").click()
+
+
+def upload(driver: WebDriver, path: Path) -> None:
+    """Give the page's upload button the file at `path` (its hidden file input)."""
+    find(driver, "//input[@type='file']").send_keys(str(path))
+
+
 def page_text(driver: WebDriver) -> str:
     return str(driver.execute_script("return document.body.innerText"))
 

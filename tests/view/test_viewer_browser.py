@@ -1,5 +1,6 @@
 """The viewer in a real headless browser: the page shows the arm (pixels, not the DOM), its
-e-stop stops the robot as the bus sees it, and the replay scrubber moves the arm.
+e-stop stops the robot as the bus sees it, the replay scrubber moves the arm, and the
+operator's choices clicked in the page (a task, an upload, a palette program) go out on the bus.
 
 The live tests run against `fake_cell.FakeCell` (the robot's, plotter's and tracker's streams
 at their rates, an e-stop handled as the robot does) on a loopback bus; the viewer joins it
@@ -16,15 +17,16 @@ import pytest
 from selenium.webdriver.common.action_chains import ActionChains
 from selenium.webdriver.common.by import By
 from selenium.webdriver.remote.webdriver import WebDriver
-from tests.ports import free_port_block
+from tests.ports import free_port_block, listening_bus
 from tests.view import browser, fake_cell
 from tests.view.browser import arm_mask, arm_pixels, canvas_rgb, page_text, wait_for
 
 from cellctl.bus.config import BusConfig
-from cellctl.bus.messages import EStop, JointState, RobotMode
+from cellctl.bus.messages import Command, EStop, JointState, MotionChoice, RobotMode, TaskSource
 from cellctl.view import Viewer, start_replay, start_viewer
 from cellctl.view._panels import ESTOP_LABEL
 
+TASKS = Path(__file__).resolve().parents[2] / "cells" / "tasks"
 READY_BOUND_S = 30.0  # [s] the test's bound on page ready on a busy machine; target 3 s (docs)
 WAIT_S = 15.0  # [s] for anything else the page or the bus should show
 
@@ -192,3 +194,51 @@ def test_moving_the_replay_scrubber_moves_the_arm(driver: WebDriver, tmp_path: P
         assert 2.5 < viewer.source.shown_t < 3.5
     finally:
         viewer.close()
+
+
+def test_the_operators_choices_clicked_in_the_page_go_out_on_the_bus(
+    driver: WebDriver, tmp_path: Path
+) -> None:
+    """The Control tab as an operator uses it: pause and resume, a task picked and sent, a
+    palette program picked and sent, an SVG uploaded; a file that is no drawing is refused on
+    the page."""
+    with listening_bus() as (bus, port):
+        commands: list[Command] = []
+        bus.subscribe(f"cellctl/{fake_cell.CELL}/*/command", Command, commands.append)
+        tasks: list[TaskSource] = []
+        motions: list[MotionChoice] = []
+        bus.subscribe(f"cellctl/{fake_cell.CELL}/*/task_choice", TaskSource, tasks.append)
+        bus.subscribe(f"cellctl/{fake_cell.CELL}/*/motion_choice", MotionChoice, motions.append)
+        with start_viewer(
+            BusConfig.connector(port),
+            fake_cell.CELL,
+            port=free_port_block(1),
+            task=TASKS / "ellipse.toml",
+            tasks={"ellipse": TASKS / "ellipse.toml", "logo": TASKS / "logo.toml"},
+            motions={"arc": {"kind": "arc"}, "still": {"kind": "still"}},
+        ) as viewer:
+            driver.get(viewer.url)
+            browser.tab(driver, "Control").click()
+            for action in ("Pause", "Resume"):
+                browser.button(driver, action).click()
+            wait_for(lambda: len(commands) == 2, WAIT_S, "the two commands on the bus")
+            assert [c.action for c in commands] == ["pause", "resume"]
+            browser.choose(driver, "task", "logo")
+            browser.button(driver, "Draw this task next").click()
+            wait_for(lambda: tasks, WAIT_S, "the chosen task on the bus")
+            assert tasks[0].name == "logo" and tasks[0].source.startswith("viewer (client ")
+            assert "<svg" in tasks[0].svg  # the task file's own SVG goes with it
+            browser.choose(driver, "palette motion", "still")
+            browser.button(driver, "Move the palette so").click()
+            wait_for(lambda: motions, WAIT_S, "the chosen program on the bus")
+            assert motions[0].name == "still" and motions[0].motion == '{"kind": "still"}'
+            browser.upload(driver, TASKS / "logo.svg")
+            wait_for(lambda: len(tasks) == 2, WAIT_S, "the uploaded task on the bus")
+            assert "upload logo.svg" in tasks[1].source and "<svg" in tasks[1].svg
+            empty = tmp_path / "empty.svg"
+            empty.write_text('<svg xmlns="http://www.w3.org/2000/svg"></svg>')
+            browser.upload(driver, empty)
+            wait_for(lambda: "refused" in page_text(driver), WAIT_S, "the page refusing it")
+            assert "empty.svg" in page_text(driver)
+            time.sleep(0.5)
+            assert len(tasks) == 2  # nothing more went out
