@@ -30,7 +30,6 @@ import json
 import subprocess
 import sys
 import time
-import urllib.request
 from pathlib import Path
 from typing import Any
 
@@ -289,7 +288,7 @@ def _page_ready_once(driver: Any, wait: float) -> list[float]:
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
         )  # fmt: skip
         try:
-            browser.wait_for(lambda: _answers(url), 30, "the viewer's server", poll=0.01)
+            browser.wait_for(lambda: browser.answers(url), 30, "the viewer's server", poll=0.01)
             served = time.time() - started
             driver.get(url)
             loaded = time.time() - started
@@ -303,15 +302,6 @@ def _page_ready_once(driver: Any, wait: float) -> list[float]:
             run.terminate()
             run.wait(timeout=60)
     return [served, loaded, *(marks[name] - started for name in ("button", "arm"))]
-
-
-def _answers(url: str) -> bool:
-    try:
-        with urllib.request.urlopen(url, timeout=0.5) as response:
-            response.read()
-    except OSError:
-        return False
-    return True
 
 
 def screenshot(recording: Path, out: Path, seconds_drawn: float = 7.0) -> None:

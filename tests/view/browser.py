@@ -10,6 +10,7 @@ from __future__ import annotations
 import io
 import json
 import time
+import urllib.request
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -59,6 +60,16 @@ def chromium() -> Iterator[WebDriver]:
         yield driver
     finally:
         driver.quit()
+
+
+def answers(url: str) -> bool:
+    """Whether `url` serves a page (the viewer's server is up)."""
+    try:
+        with urllib.request.urlopen(url, timeout=0.5) as response:
+            response.read()
+    except OSError:
+        return False
+    return True
 
 
 def wait_for(predicate: Callable[[], T], timeout: float, what: str, poll: float = 0.05) -> T:

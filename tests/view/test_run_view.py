@@ -7,7 +7,6 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-import urllib.request
 from pathlib import Path
 
 from tests.ports import free_port_block
@@ -18,15 +17,6 @@ from cellctl.cell.config import load_cell
 ROOT = Path(__file__).resolve().parents[2]
 CELL = ROOT / "cells" / "fixtureless.toml"
 WAIT_S = 60.0  # [s] --view-wait: the cell waits for this test's page however slow the machine
-
-
-def _answers(url: str) -> bool:
-    try:
-        with urllib.request.urlopen(url, timeout=0.5) as response:
-            response.read()
-    except OSError:
-        return False
-    return True
 
 
 def test_run_with_view_serves_the_page_and_starts_the_cell_once_it_connected(
@@ -46,7 +36,7 @@ def test_run_with_view_serves_the_page_and_starts_the_cell_once_it_connected(
     with browser.chromium() as driver:  # up before the command: its wait is for the page
         run = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         try:
-            browser.wait_for(lambda: _answers(url), 30, "the viewer's server")
+            browser.wait_for(lambda: browser.answers(url), 30, "the viewer's server")
             driver.get(url)
             browser.wait_for(lambda: browser.arm_pixels(driver) > browser.ARM_PIXELS, 30, "the arm")
             browser.wait_for(lambda: "running" in browser.page_text(driver), 60, "the robot")

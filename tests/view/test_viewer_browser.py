@@ -44,15 +44,21 @@ def cell() -> Iterator[fake_cell.FakeCell]:
     fake.close()
 
 
-@pytest.fixture
-def live(cell: fake_cell.FakeCell) -> Iterator[Viewer]:
-    viewer = start_viewer(
+def _viewer_on(cell: fake_cell.FakeCell, draw_arm: bool = True) -> Viewer:
+    """A live viewer joining the fake cell, as the CLI's does."""
+    return start_viewer(
         BusConfig.connector(cell.port),
         fake_cell.CELL,
         port=free_port_block(1),
         X_BW=fake_cell.X_BW,
         X_BS=fake_cell.X_BS,
+        draw_arm=draw_arm,
     )
+
+
+@pytest.fixture
+def live(cell: fake_cell.FakeCell) -> Iterator[Viewer]:
+    viewer = _viewer_on(cell)
     yield viewer
     viewer.close()
 
@@ -61,13 +67,7 @@ def test_the_page_shows_the_arm_moving_with_its_ink_and_status(
     driver: WebDriver, cell: fake_cell.FakeCell
 ) -> None:
     started = time.monotonic()
-    viewer = start_viewer(
-        BusConfig.connector(cell.port),
-        fake_cell.CELL,
-        port=free_port_block(1),
-        X_BW=fake_cell.X_BW,
-        X_BS=fake_cell.X_BS,
-    )
+    viewer = _viewer_on(cell)
     try:
         driver.get(viewer.url)
         wait_for(lambda: arm_pixels(driver) > browser.ARM_PIXELS, READY_BOUND_S, "the arm")
@@ -103,14 +103,7 @@ def test_the_page_clock_marks_the_estop_and_the_arm_as_the_screenshots_see_them(
     come no later than a poll from here sees the same, and no arm is marked on a page without
     one."""
     for draw_arm in (True, False):
-        viewer = start_viewer(
-            BusConfig.connector(cell.port),
-            fake_cell.CELL,
-            port=free_port_block(1),
-            X_BW=fake_cell.X_BW,
-            X_BS=fake_cell.X_BS,
-            draw_arm=draw_arm,
-        )
+        viewer = _viewer_on(cell, draw_arm)
         try:
             with browser.page_clock(driver, ESTOP_LABEL) as clock:
                 driver.get(viewer.url)
