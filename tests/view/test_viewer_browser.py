@@ -16,13 +16,22 @@ import numpy as np
 import pytest
 from selenium.webdriver.common.action_chains import ActionChains
 from selenium.webdriver.common.by import By
+from selenium.webdriver.common.keys import Keys
 from selenium.webdriver.remote.webdriver import WebDriver
 from tests.ports import free_port_block, listening_bus
 from tests.view import browser, fake_cell
 from tests.view.browser import arm_mask, arm_pixels, canvas_rgb, page_text, wait_for
 
 from cellctl.bus.config import BusConfig
-from cellctl.bus.messages import Command, EStop, JointState, MotionChoice, RobotMode, TaskSource
+from cellctl.bus.messages import (
+    SPEED_RANGE,
+    Command,
+    EStop,
+    JointState,
+    MotionChoice,
+    RobotMode,
+    TaskSource,
+)
 from cellctl.view import Viewer, start_replay, start_viewer
 from cellctl.view._panels import ESTOP_LABEL
 
@@ -192,7 +201,8 @@ def test_moving_the_replay_scrubber_moves_the_arm(driver: WebDriver, tmp_path: P
 def test_the_operators_choices_clicked_in_the_page_go_out_on_the_bus(
     driver: WebDriver, tmp_path: Path
 ) -> None:
-    """The Control tab as an operator uses it: pause and resume, a task picked and sent, a
+    """The Control tab as an operator uses it: pause and resume, the task speed two steps down
+    from the keyboard, a task picked and sent, a
     palette program picked and sent, an SVG uploaded; a file that is no drawing is refused on
     the page."""
     with listening_bus() as (bus, port):
@@ -216,6 +226,16 @@ def test_the_operators_choices_clicked_in_the_page_go_out_on_the_bus(
                 browser.button(driver, action).click()
             wait_for(lambda: len(commands) == 2, WAIT_S, "the two commands on the bus")
             assert [c.action for c in commands] == ["pause", "resume"]
+            slider = browser.find(driver, "//*[@role='slider']")  # task speed, at its top
+            slider.click()
+            for _ in range(2):
+                slider.send_keys(Keys.ARROW_LEFT)
+            two_steps_down = pytest.approx(SPEED_RANGE[1] - 0.1)  # the slider's step is 0.05
+            wait_for(
+                lambda: commands[-1].action == "speed" and commands[-1].value == two_steps_down,
+                WAIT_S,
+                "the task speed on the bus",
+            )
             browser.choose(driver, "task", "logo")
             browser.button(driver, "Draw this task next").click()
             wait_for(lambda: tasks, WAIT_S, "the chosen task on the bus")
