@@ -86,8 +86,14 @@ class StreamWatchdog:
             stale = age > self.limit
             reason = f"no sample in {age:.3f} s since start" if stale else "fresh"
             return Health(stale, reason, age, math.inf)
-        arrival_age = t - last_arrival
-        stamp_age = t - newest_stamp
+        return self.judge(last_arrival, newest_stamp, t)
+
+    def judge(self, arrival: float, stamp: float, now: float) -> Health:
+        """The health at `now` [s] of this stream, had its last sample arrived at `arrival` [s]
+        and its newest been stamped `stamp` [s] (`check` on what was fed; a caller holding a
+        sample not fed yet may ask about that one)."""
+        arrival_age = now - arrival
+        stamp_age = now - stamp
         limit = f"{self.limit * 1e3:.1f} ms ({self.n_periods:g} periods)"
         if arrival_age > self.limit:
             reason = f"no sample arrived for {arrival_age * 1e3:.1f} ms > {limit}"

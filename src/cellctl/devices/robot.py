@@ -274,8 +274,7 @@ class RobotDevice:
         time.sleep(GRACE_S)
         if self._samples:
             arrival, newest = self._samples[-1]
-            now, dog = clock.now(), self._watchdog
-            if now - arrival <= dog.limit and now - newest.stamp <= dog.stamp_limit:
+            if not self._watchdog.judge(arrival, newest.stamp, clock.now()).stale:
                 return ""
         return verdict
 
