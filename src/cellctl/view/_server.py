@@ -14,7 +14,7 @@ DEFAULT_PORT = 8080
 DEFAULT_HOST = "127.0.0.1"  # the page can stop the robot: loopback unless asked otherwise
 CAMERA_POSITION = (0.62, -0.62, 0.45)  # [m] in B: the arm and the palette in view
 CAMERA_LOOK_AT = (0.24, 0.0, 0.12)  # [m]
-POLL_S = 0.05  # [s] how soon a wait for the first page sees a stop
+POLL_S = 0.05  # [s] how often a wait for the first page looks for it
 
 
 def serve(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT) -> viser.ViserServer:
@@ -37,14 +37,12 @@ class FirstPage:
     once its 3-D view has sent its first camera message, after the websocket opened."""
 
     def __init__(self, server: viser.ViserServer) -> None:
-        self._connected = threading.Event()
         self.at: float | None = None  # [s] the first connection, or None
         server.on_client_connect(self._on_connect)  # a page already connected counts too
 
     def _on_connect(self, _client: object) -> None:
         if self.at is None:
             self.at = time.monotonic()
-        self._connected.set()
 
     def hold(
         self, since: float, wait_s: float, settle_s: float, stop: threading.Event
@@ -57,6 +55,6 @@ class FirstPage:
             remaining = deadline - time.monotonic()
             if remaining <= 0.0 or stop.is_set():
                 return None
-            self._connected.wait(min(remaining, POLL_S))  # and look at `stop` now and then
+            stop.wait(min(remaining, POLL_S))  # the settle counts from `at`: no time is lost
         stop.wait(max(self.at + settle_s - time.monotonic(), 0.0))
         return self.at
