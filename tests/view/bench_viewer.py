@@ -279,7 +279,7 @@ def _page_ready_once(driver: Any, wait: float) -> list[float]:
     port, view_port = free_port_block(len(cell.devices) + 1), free_port_block(1)
     url = f"http://127.0.0.1:{view_port}/"
     driver.get("about:blank")
-    with browser.page_clock(driver, ESTOP_LABEL) as clock:
+    with browser.PageClock(driver, ESTOP_LABEL) as clock:
         started = time.time()  # the page's clock is the epoch's
         run = subprocess.Popen(
             [sys.executable, "-m", "cellctl", "run", str(cell.path), "--view", "--view-port",

@@ -201,7 +201,8 @@ _PAGE_CLOCK = """
 class PageClock:
     """Marks, on the page's own clock, when the page first showed the button labelled `label`
     and the arm (more than ARM_PIXELS of `arm_mask`'s pixels): `times()`, as epoch seconds
-    (time.time()). Installed for the pages loaded while it is open; `close` removes it."""
+    (time.time()). Installed for the pages loaded while it is open (a context manager);
+    `close` removes it."""
 
     def __init__(self, driver: WebDriver, label: str) -> None:
         self._driver = driver
@@ -219,11 +220,8 @@ class PageClock:
             "Page.removeScriptToEvaluateOnNewDocument", {"identifier": self._identifier}
         )
 
+    def __enter__(self) -> PageClock:
+        return self
 
-@contextmanager
-def page_clock(driver: WebDriver, label: str) -> Iterator[PageClock]:
-    clock = PageClock(driver, label)
-    try:
-        yield clock
-    finally:
-        clock.close()
+    def __exit__(self, *_exc: object) -> None:
+        self.close()

@@ -114,7 +114,7 @@ def test_the_page_clock_marks_the_estop_and_the_arm_as_the_screenshots_see_them(
     for draw_arm in (True, False):
         viewer = _viewer_on(cell, draw_arm)
         try:
-            with browser.page_clock(driver, ESTOP_LABEL) as clock:
+            with browser.PageClock(driver, ESTOP_LABEL) as clock:
                 driver.get(viewer.url)
                 browser.button(driver, ESTOP_LABEL)
                 seen = time.time()
