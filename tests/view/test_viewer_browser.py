@@ -227,9 +227,16 @@ def test_the_operators_choices_clicked_in_the_page_go_out_on_the_bus(
             wait_for(lambda: len(commands) == 2, WAIT_S, "the two commands on the bus")
             assert [c.action for c in commands] == ["pause", "resume"]
             slider = browser.find(driver, "//*[@role='slider']")  # task speed, at its top
-            slider.click()
+            # focused, not clicked: a click lands somewhere on the thumb and may move it
+            driver.execute_script("arguments[0].focus()", slider)
+            assert float(slider.get_attribute("aria-valuenow")) == SPEED_RANGE[1]
             for _ in range(2):
                 slider.send_keys(Keys.ARROW_LEFT)
+            wait_for(
+                lambda: float(slider.get_attribute("aria-valuenow")) < SPEED_RANGE[1] - 0.09,
+                WAIT_S,
+                "the slider two steps down",
+            )
             two_steps_down = pytest.approx(SPEED_RANGE[1] - 0.1)  # the slider's step is 0.05
             wait_for(
                 lambda: commands[-1].action == "speed" and commands[-1].value == two_steps_down,
