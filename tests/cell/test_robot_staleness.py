@@ -11,7 +11,8 @@ import pytest
 
 from cellctl.bus.messages import PoseSample
 from cellctl.devices import robot as robot_device
-from cellctl.devices.robot import RobotDevice, RobotDeviceConfig
+from cellctl.devices.robot import RobotDevice
+from cellctl.devices.robot_config import RobotDeviceConfig
 
 ROOT = Path(__file__).resolve().parents[2]
 PERIOD = 1 / 120

@@ -50,3 +50,31 @@ def test_run_with_view_serves_the_page_and_starts_the_cell_once_it_connected(
     figures = json.loads(report.read_text())
     assert figures["ended_by"].startswith("duration"), figures
     assert figures["tip_error_rms_mm"] < 0.5
+
+
+# What `cellctl run --view` does before its cell starts: serve, read the cell, start the viewer.
+BEFORE_THE_CELL = """
+import argparse, json, sys
+from pathlib import Path
+from cellctl.cli import run
+server = run._serve(int(sys.argv[2]))
+cell = run._load(argparse.Namespace(cell=Path(sys.argv[1]), task=None, port=int(sys.argv[3]),
+                                    throws=None, throw=None))
+viewer = run._start_viewer(cell, server)
+print("modules:", json.dumps(sorted(sys.modules)))
+viewer.close()
+"""
+# Heavy and not needed by the page: their imports would take the CPU the page loads with.
+NOT_BEFORE_THE_CELL = ("pinocchio", "scipy", "cellctl.devices.robot", "cellctl.control.arm_loop")
+
+
+def test_the_viewer_starts_without_the_robots_servo_or_pinocchio() -> None:
+    port = free_port_block(len(load_cell(CELL).devices) + 1)
+    loaded = subprocess.run(
+        [sys.executable, "-c", BEFORE_THE_CELL, str(CELL), str(free_port_block(1)), str(port)],
+        capture_output=True, text=True, timeout=60, check=True,
+    )  # fmt: skip
+    line = next(line for line in loaded.stdout.splitlines() if line.startswith("modules:"))
+    modules = set(json.loads(line.removeprefix("modules:")))
+    assert "viser" in modules and "cellctl.view._viewer" in modules  # the test saw the viewer
+    assert not modules & set(NOT_BEFORE_THE_CELL), sorted(modules & set(NOT_BEFORE_THE_CELL))

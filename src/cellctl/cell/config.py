@@ -8,7 +8,7 @@
     [world]     the simulated cell's true geometry: X_BW (plotter frame in the robot base),
                 X_BS (tracker source), X_RP (palette in the receiver frame); frames as
                 { xyz_mm = [...], rpy_deg = [...] }
-    [robot]     `cellctl.devices.robot.RobotDeviceConfig` fields
+    [robot]     `cellctl.devices.robot_config.RobotDeviceConfig` fields
     [plotter]   `cellctl.devices.plotter.PlotterDeviceConfig` fields, `motion` a table
     [tracker]   `cellctl.devices.tracker.TrackerDeviceConfig` fields, `spec` a table
     [juggler]   a rig beside the robot (or alone): `cellctl.devices.juggler.JugglerDeviceConfig`
@@ -35,7 +35,7 @@ from cellctl.bus.config import LOOPBACK, BusConfig
 from cellctl.bus.keys import check_part
 from cellctl.devices.config import frame_from_mapping, frame_to_list, refuse_unknown
 from cellctl.devices.plotter import PlotterDeviceConfig, motion_from_mapping
-from cellctl.devices.robot import RobotDeviceConfig
+from cellctl.devices.robot_config import RobotDeviceConfig
 from cellctl.devices.tracker import TrackerDeviceConfig
 from cellctl.errors import ConfigError
 from cellctl.geometry import Array

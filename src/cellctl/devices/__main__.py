@@ -24,7 +24,8 @@ from cellctl.errors import CellctlError, ConfigError
 
 
 def _robot(data: Mapping[str, Any]) -> Device:
-    from cellctl.devices.robot import RobotDevice, RobotDeviceConfig
+    from cellctl.devices.robot import RobotDevice
+    from cellctl.devices.robot_config import RobotDeviceConfig
 
     return RobotDevice(RobotDeviceConfig.from_mapping(data, "robot"))
 

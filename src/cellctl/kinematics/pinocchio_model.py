@@ -8,9 +8,11 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 import pinocchio as pin
 
+from cellctl.geometry import Array
 from cellctl.kinematics.description import ArmDescription, JointSpec
 
 TOOL_FRAME = "tool"
+_REFERENCE = {"base": pin.LOCAL_WORLD_ALIGNED, "tool": pin.LOCAL}  # the Jacobian's axes
 
 
 def _placement(joint: JointSpec) -> pin.SE3:
@@ -52,6 +54,27 @@ def build_model(desc: ArmDescription) -> pin.Model:
     model.effortLimit = np.array([j.max_torque for j in desc.joints])
     model.armature = np.array([j.armature for j in desc.joints])
     return model
+
+
+class ToolChain:
+    """The tool frame's pose and Jacobian at one q, through a model and a Data of its own."""
+
+    def __init__(self, model: pin.Model) -> None:
+        self._model = model
+        self._data = model.createData()
+        self._tool = model.getFrameId(TOOL_FRAME)
+
+    def fk(self, q: Array) -> Array:
+        """X_BT (4, 4) at q (5,)."""
+        pin.framesForwardKinematics(self._model, self._data, q)
+        return np.array(self._data.oMf[self._tool].homogeneous)
+
+    def jacobian(self, q: Array, frame: str) -> Array:
+        """(6, 5), linear rows first, in B's axes (frame "base") or the tool's ("tool")."""
+        jacobian = pin.computeFrameJacobian(
+            self._model, self._data, q, self._tool, _REFERENCE[frame]
+        )
+        return np.array(jacobian)
 
 
 def urdf(desc: ArmDescription) -> str:

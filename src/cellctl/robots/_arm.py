@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from functools import cached_property
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pinocchio as pin
 
 from cellctl.errors import ConfigError
 from cellctl.geometry import Array
@@ -20,9 +20,12 @@ from cellctl.kinematics import (
     load_description,
     solve_ik,
 )
-from cellctl.kinematics.pinocchio_model import TOOL_FRAME, build_model, urdf
+from cellctl.kinematics.jacobian import FRAMES
 
-_PIN_FRAMES = {"base": pin.LOCAL_WORLD_ALIGNED, "tool": pin.LOCAL}
+if TYPE_CHECKING:  # pinocchio is imported on first use (≈ 0.1 s): a viewer never needs it
+    import pinocchio as pin
+
+    from cellctl.kinematics.pinocchio_model import ToolChain
 
 ROBOTS_DIR = Path(__file__).resolve().parents[3] / "robots"  # the repository's robots/ folder
 
@@ -81,26 +84,30 @@ class Arm:
     @cached_property
     def model(self) -> pin.Model:
         """The pinocchio model (built on first use)."""
+        from cellctl.kinematics.pinocchio_model import build_model
+
         return build_model(self.description)
 
     def urdf(self) -> str:
         """An equivalent URDF document."""
+        from cellctl.kinematics.pinocchio_model import urdf
+
         return urdf(self.description)
 
     @cached_property
-    def _pin(self) -> tuple[pin.Model, pin.Data, int]:
+    def _tool_chain(self) -> ToolChain:
         # Single calls go through pinocchio (≈2 µs, where numpy on one pose costs ≈20 µs);
-        # batches through the closed form. The tests hold the two to 1e-12. One Data per Arm:
-        # an Arm is not to be shared between threads.
-        return self.model, self.model.createData(), self.model.getFrameId(TOOL_FRAME)
+        # batches through the closed form. The tests hold the two to 1e-12. One chain (one
+        # pinocchio Data) per Arm: an Arm is not to be shared between threads.
+        from cellctl.kinematics.pinocchio_model import ToolChain
+
+        return ToolChain(self.model)
 
     def fk(self, q: Array) -> Array:
         """X_BT: q (5,) → (4, 4), or q (N, 5) → (N, 4, 4)."""
         q = np.asarray(q, dtype=float)
         if q.shape == (5,):
-            model, data, tool = self._pin
-            pin.framesForwardKinematics(model, data, q)
-            return np.array(data.oMf[tool].homogeneous)
+            return self._tool_chain.fk(q)
         if q.ndim == 2 and q.shape[1] == 5:
             return fk_batch(self.geometry, q)
         raise ValueError(f"q must be (5,) or (N, 5), got {q.shape}")
@@ -109,10 +116,9 @@ class Arm:
         """Geometric Jacobian (6, 5) for q (5,), or (N, 6, 5) for (N, 5); linear rows first."""
         q = np.asarray(q, dtype=float)
         if q.shape == (5,):
-            if frame not in _PIN_FRAMES:
-                raise ValueError(f"frame must be one of {tuple(_PIN_FRAMES)}, got {frame!r}")
-            model, data, tool = self._pin
-            return np.array(pin.computeFrameJacobian(model, data, q, tool, _PIN_FRAMES[frame]))
+            if frame not in FRAMES:
+                raise ValueError(f"frame must be one of {FRAMES}, got {frame!r}")
+            return self._tool_chain.jacobian(q, frame)
         if q.ndim == 2 and q.shape[1] == 5:
             return jacobian_batch(self.geometry, q, frame)
         raise ValueError(f"q must be (5,) or (N, 5), got {q.shape}")

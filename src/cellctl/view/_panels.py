@@ -79,6 +79,8 @@ class Panels:
         gui.main_panel.dock_right()  # docked, not floating over the scene
         self.estop: Any = None
         if on_estop is not None:
+            # The E-STOP alone has an icon: viser reads each icon out of a zip of 4,285 (20–40 ms
+            # apiece), in the daemon, while the browser is loading the page on the same cores.
             self.estop = gui.add_button(
                 ESTOP_LABEL, color="red", icon=viser.Icon.HAND_STOP, hint="stop the robot now"
             )
@@ -129,7 +131,7 @@ class Panels:
                     self.motion_menu = gui.add_dropdown(
                         "palette motion", names, initial_value=names[0]
                     )
-                    self.move = gui.add_button("Move the palette so", icon=viser.Icon.ARROWS_MOVE)
+                    self.move = gui.add_button("Move the palette so")
                     self.move.on_click(
                         lambda e: on_motion(
                             str(self.motion_menu.value),
@@ -173,11 +175,9 @@ class Panels:
         self.task_menu: Any = None
         if tasks:
             self.task_menu = gui.add_dropdown("task", tuple(tasks), initial_value=next(iter(tasks)))
-            self.draw_task = gui.add_button("Draw this task next", icon=viser.Icon.PENCIL)
+            self.draw_task = gui.add_button("Draw this task next")
             self.draw_task.on_click(lambda e: self._send_file(str(self.task_menu.value), e))
-        self.upload = gui.add_upload_button(
-            "Upload an SVG as a task", icon=viser.Icon.UPLOAD, mime_type="image/svg+xml"
-        )
+        self.upload = gui.add_upload_button("Upload an SVG as a task", mime_type="image/svg+xml")
         self.upload.on_upload(self._send_upload)
         self.notice = gui.add_markdown("")
 
