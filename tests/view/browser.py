@@ -174,6 +174,7 @@ _PAGE_CLOCK = """
       for (const b of document.querySelectorAll('button')) {
         if (b.textContent.trim() === label) { requestAnimationFrame(() => mark('button')); break; }
       }
+      return;  // the canvas is read only from the button's frame on (see PageClock)
     }
     let view = null;
     for (const c of document.querySelectorAll('canvas')) {
@@ -202,7 +203,13 @@ class PageClock:
     """Marks, on the page's own clock, when the page first showed the button labelled `label`
     and the arm (more than ARM_PIXELS of `arm_mask`'s pixels): `times()`, as epoch seconds
     (time.time()). Installed for the pages loaded while it is open (a context manager);
-    `close` removes it."""
+    `close` removes it.
+
+    The arm is looked for only once the button is marked. Reading the 3-D canvas back makes the
+    page's thread wait for the GPU process to finish drawing: in software WebGL, 0.1–0.5 s a
+    read while the page is starting. Before the button those waits slowed the very page being
+    timed, by several tenths of a second. An arm drawn before the button is therefore marked
+    just after the button's frame, as the page is not ready before both are shown."""
 
     def __init__(self, driver: WebDriver, label: str) -> None:
         self._driver = driver

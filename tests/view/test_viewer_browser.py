@@ -124,7 +124,7 @@ def test_the_page_clock_marks_the_estop_and_the_arm_as_the_screenshots_see_them(
                     wait_for(lambda: arm_pixels(driver) > browser.ARM_PIXELS, READY_BOUND_S, "arm")
                     seen = time.time()
                     marks = wait_for(lambda: "arm" in (m := clock.times()) and m, 1.0, "the mark")
-                    assert marks["arm"] <= seen
+                    assert marks["button"] <= marks["arm"] <= seen  # looked for from the button on
                 else:
                     time.sleep(3.0)  # the scene is up, and drawn many times over
                     assert arm_pixels(driver) < browser.ARM_PIXELS  # (the software-GL notice's bar)
