@@ -21,6 +21,7 @@ from selenium.webdriver.remote.webdriver import WebDriver
 from tests.ports import free_port_block, listening_bus
 from tests.view import browser, fake_cell
 from tests.view.browser import arm_mask, arm_pixels, canvas_rgb, page_text, wait_for
+from tests.view.meshes import robot_with_meshes
 
 from cellctl.bus.config import BusConfig
 from cellctl.bus.messages import (
@@ -101,6 +102,30 @@ def test_the_page_shows_the_arm_moving_with_its_ink_and_status(
         picture = viewer.source.picture(time.monotonic())
         assert picture.error_truth
         np.testing.assert_allclose(picture.error_mm, 1e3 * fake_cell.ERROR_M, atol=2e-3)
+    finally:
+        viewer.close()
+
+
+def test_a_robot_file_with_meshes_is_drawn_by_its_meshes(
+    driver: WebDriver, cell: fake_cell.FakeCell, tmp_path: Path
+) -> None:
+    """Every body of this robot file names a box mesh, so only the meshes (the links' colour)
+    can put the arm's orange on the canvas; their solids are left out."""
+    viewer = start_viewer(
+        BusConfig.connector(cell.port),
+        fake_cell.CELL,
+        port=free_port_block(1),
+        robot=robot_with_meshes(tmp_path),
+        X_BW=fake_cell.X_BW,
+        X_BS=fake_cell.X_BS,
+    )
+    try:
+        driver.get(viewer.url)
+        wait_for(lambda: arm_pixels(driver) > browser.ARM_PIXELS, READY_BOUND_S, "the meshes")
+        first = arm_mask(canvas_rgb(driver))
+        wait_for(
+            lambda: (arm_mask(canvas_rgb(driver)) ^ first).sum() > 300, WAIT_S, "the meshes to move"
+        )
     finally:
         viewer.close()
 

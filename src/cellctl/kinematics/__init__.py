@@ -5,6 +5,7 @@ from cellctl.kinematics.description import (
     BaseColumn,
     JointSpec,
     LinkInertial,
+    Visual,
     load_description,
     parse_description,
 )
@@ -22,6 +23,7 @@ __all__ = [
     "IKSolution",
     "JointSpec",
     "LinkInertial",
+    "Visual",
     "dh_transform",
     "fk_batch",
     "ik_batch",

@@ -3,6 +3,18 @@
 Every value is SI inside. A file may set `length_unit` ("m", "mm", "in") and `angle_unit`
 ("rad", "deg") at its top; the loader converts every length (DH, centre of mass, base column;
 link inertias as length²), angle and joint limit at this edge.
+
+A body may name a mesh for the viewer to draw instead of its simple solids: the base in
+`[base.visual]`, the link joint i moves in that joint's `[joint.link.visual]`:
+
+    [joint.link.visual]
+    mesh = "meshes/upper_arm.stl"   # STL (binary or ASCII) or OBJ, relative to the robot file
+    scale = 0.001                   # [m] per mesh unit (here a mesh drawn in mm); default 1
+    xyz = [0.0, 0.0, 0.0]           # [length_unit] the mesh's origin in the body's DH frame
+    rpy = [0.0, 0.0, 0.0]           # [angle_unit] its rotation there, R = Rz(y)·Ry(p)·Rx(r)
+    color = [232, 118, 26]          # [0–255] optional; the viewer's own colour otherwise
+
+The file must exist when the robot file is read; its contents are read by the viewer.
 """
 
 from __future__ import annotations
@@ -32,6 +44,22 @@ class LinkInertial:
 
 
 @dataclass(frozen=True)
+class Visual:
+    """A mesh drawn for a body, fixed in the body's frame (B for the base, DH frame i for the
+    link joint i moves)."""
+
+    mesh: Path  # the mesh file, STL or OBJ
+    scale: float  # [m] per mesh unit
+    xyz: tuple[float, float, float]  # [m] the mesh's origin in the body's frame
+    rpy: tuple[float, float, float]  # [rad] its orientation there: R = Rz(yaw)·Ry(pitch)·Rx(roll)
+    color: tuple[int, int, int] | None  # RGB 0–255; None: the viewer's colour for the body
+
+
+MESH_SUFFIXES = (".stl", ".obj")
+_VISUAL_KEYS = ("mesh", "scale", "xyz", "rpy", "color")
+
+
+@dataclass(frozen=True)
 class JointSpec:
     """One row of the modified DH table plus the joint's drive."""
 
@@ -51,6 +79,7 @@ class JointSpec:
     encoder_counts: int  # [counts/motor rev]
     friction: tuple[Mapping[str, Any], ...]  # effect tables of shared/plant-model.md, joint side
     link: LinkInertial
+    visual: Visual | None = None  # the link's mesh, if the file names one
 
     @property
     def armature(self) -> float:
@@ -80,6 +109,7 @@ class ArmDescription:
     joints: tuple[JointSpec, ...]
     base_column: BaseColumn
     source: str  # the file it came from, for messages
+    base_visual: Visual | None = None  # the base's mesh, if the file names one
 
 
 _JOINT_FLOATS = (
@@ -144,6 +174,34 @@ class _Reader:
         return choices[key]
 
 
+def _visual(source: str, table: Any, where: str, m: float, rad: float) -> Visual:
+    """A `visual` table; its mesh path relative to the robot file, lengths by m, angles by rad."""
+    if not isinstance(table, dict):
+        raise ConfigError(f"{source}: field '{where}': expected a table, got {table!r}")
+    r = _Reader(source, table, where)
+    unknown = sorted(set(table) - set(_VISUAL_KEYS))
+    if unknown:
+        raise r.fail(unknown[0], f"unknown key; a visual has {', '.join(_VISUAL_KEYS)}")
+    if "mesh" not in table:
+        raise r.fail("mesh", "missing")
+    mesh = Path(source).parent / r.string("mesh")
+    if mesh.suffix.lower() not in MESH_SUFFIXES:
+        formats = ", ".join(MESH_SUFFIXES)
+        raise r.fail("mesh", f"{mesh.name}: not a mesh format read here ({formats})")
+    if not mesh.is_file():
+        raise r.fail("mesh", f"no such file: {mesh}")
+    scale = r.number("scale", positive=True) if "scale" in table else 1.0
+    xyz = tuple(m * v for v in r.vector("xyz", 3)) if "xyz" in table else (0.0, 0.0, 0.0)
+    rpy = tuple(rad * v for v in r.vector("rpy", 3)) if "rpy" in table else (0.0, 0.0, 0.0)
+    color = None
+    if "color" in table:
+        rgb = r.vector("color", 3)
+        if not all(c == int(c) and 0 <= c <= 255 for c in rgb):
+            raise r.fail("color", f"expected three integers 0–255, got {table['color']!r}")
+        color = tuple(int(c) for c in rgb)
+    return Visual(mesh, scale, xyz, rpy, color)  # type: ignore[arg-type]
+
+
 def _joint(source: str, table: Mapping[str, Any], i: int, m: float, rad: float) -> JointSpec:
     """One [[joint]]; lengths (DH, centre of mass) scale by m, angles by rad, to SI."""
     r = _Reader(source, table, f"joint[{i}]")
@@ -182,6 +240,11 @@ def _joint(source: str, table: Mapping[str, Any], i: int, m: float, rad: float) 
         encoder_counts=int(counts),
         friction=tuple(friction),
         link=link,
+        visual=(
+            _visual(source, link_table["visual"], f"joint[{i}].link.visual", m, rad)
+            if "visual" in link_table
+            else None
+        ),
         **floats,
     )
 
@@ -202,7 +265,18 @@ def parse_description(data: Mapping[str, Any], source: str) -> ArmDescription:
         joints=joints,
         base_column=BaseColumn(m * col.number("radius", nonneg=True), m * col.number("height")),
         source=source,
+        base_visual=_base_visual(source, data, m, rad),
     )
+
+
+def _base_visual(source: str, data: Mapping[str, Any], m: float, rad: float) -> Visual | None:
+    base = data.get("base")
+    if base is None:
+        return None
+    r = _Reader(source, data, "")
+    if not isinstance(base, dict) or set(base) - {"visual"}:
+        raise r.fail("base", f"expected a table holding only 'visual', got {base!r}")
+    return _visual(source, base["visual"], "base.visual", m, rad) if "visual" in base else None
 
 
 def load_description(path: Path) -> ArmDescription:

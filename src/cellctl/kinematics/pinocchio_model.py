@@ -9,7 +9,7 @@ import numpy as np
 import pinocchio as pin
 
 from cellctl.geometry import Array
-from cellctl.kinematics.description import ArmDescription, JointSpec
+from cellctl.kinematics.description import ArmDescription, JointSpec, Visual
 
 TOOL_FRAME = "tool"
 _REFERENCE = {"base": pin.LOCAL_WORLD_ALIGNED, "tool": pin.LOCAL}  # the Jacobian's axes
@@ -82,7 +82,11 @@ def urdf(desc: ArmDescription) -> str:
     lines = [
         '<?xml version="1.0"?>',
         f"<robot name={quoteattr(desc.name)}>",
-        '  <link name="base"/>',
+        *(
+            ['  <link name="base">', *_visual_lines(desc.base_visual), "  </link>"]
+            if desc.base_visual is not None
+            else ['  <link name="base"/>']
+        ),
     ]
     parent = "base"
     for joint in desc.joints:
@@ -101,6 +105,7 @@ def urdf(desc: ArmDescription) -> str:
             f'      <inertia ixx="{ixx:.17g}" ixy="{ixy:.17g}" ixz="{ixz:.17g}" '
             f'iyy="{iyy:.17g}" iyz="{iyz:.17g}" izz="{izz:.17g}"/>',
             "    </inertial>",
+            *_visual_lines(joint.visual),
             "  </link>",
             f'  <joint name={quoteattr(joint.name)} type="revolute">',
             f"    <parent link={quoteattr(parent)}/>",
@@ -122,3 +127,18 @@ def urdf(desc: ArmDescription) -> str:
         "</robot>",
     ]
     return "\n".join(lines) + "\n"
+
+
+def _visual_lines(visual: Visual | None) -> list[str]:
+    """A link's <visual>: its mesh by absolute file URL, scaled to metres."""
+    if visual is None:
+        return []
+    xyz, rpy = (" ".join(f"{v:.17g}" for v in vector) for vector in (visual.xyz, visual.rpy))
+    url = visual.mesh.resolve().as_uri()
+    return [
+        "    <visual>",
+        f'      <origin xyz="{xyz}" rpy="{rpy}"/>',
+        f'      <geometry><mesh filename={quoteattr(url)} scale="{visual.scale:.17g} '
+        f'{visual.scale:.17g} {visual.scale:.17g}"/></geometry>',
+        "    </visual>",
+    ]

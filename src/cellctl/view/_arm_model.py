@@ -1,19 +1,23 @@
-"""The arm as the viewer draws it: simple solids sized from the robot file's DH table.
+"""The arm as the viewer draws it: simple solids sized from the robot file's DH table, or the
+meshes the robot file names.
 
 Pure geometry, no viser. Craig's modified DH makes the drawing simple: the origin of frame i
 in frame i−1 is (a_{i−1}, −sin α_{i−1}·d_i, cos α_{i−1}·d_i), whatever θ_i, so each link is a
-fixed solid in the frame of the joint before it, and a pose only turns the joint frames.
+fixed solid in the frame of the joint before it, and a pose only turns the joint frames. A body
+with a mesh (the base in B, the link joint i moves in frame i) is drawn by its mesh alone, and
+the solids fixed in its frame are left out; the tool point's sphere stays.
 """
 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Literal, NamedTuple
 
 import numpy as np
 
-from cellctl.geometry import Array, quaternion_from_rotation
-from cellctl.kinematics import ArmDescription, dh_transform
+from cellctl.geometry import Array, quaternion_from_rotation, rot_x, rot_y, rot_z
+from cellctl.kinematics import ArmDescription, Visual, dh_transform
 
 LINK_RADIUS_PER_REACH = 0.05  # [-] a link's radius as a share of the reach a2 + a3
 JOINT_RADIUS_PER_REACH = 0.075  # [-] a joint housing's radius
@@ -32,6 +36,18 @@ class Solid(NamedTuple):
     wxyz: tuple[float, float, float, float]  # its orientation; a cylinder's axis is its z
     radius: float  # [m]
     length: float  # [m] a cylinder's length; 0 for a sphere
+
+
+class MeshPart(NamedTuple):
+    """One body's mesh, fixed in its frame."""
+
+    frame: int  # 0 the base B, i = 1…n the link joint i moves (its DH frame)
+    role: Literal["link", "column"]  # what it is (its default colour)
+    mesh: Path
+    scale: float  # [m] per mesh unit
+    position: tuple[float, float, float]  # [m] the mesh's origin in the frame
+    wxyz: tuple[float, float, float, float]
+    color: tuple[int, int, int] | None  # None: the role's colour
 
 
 def _wxyz_z_to(direction: Array) -> tuple[float, float, float, float]:
@@ -74,9 +90,36 @@ def joint_frames(description: ArmDescription, q: Array) -> list[Array]:
     return frames
 
 
+def arm_meshes(description: ArmDescription) -> list[MeshPart]:
+    """The meshes the robot file names, each in its body's frame."""
+    visuals: list[tuple[int, Literal["link", "column"], Visual | None]] = [
+        (0, "column", description.base_visual)
+    ]
+    visuals += [(i, "link", j.visual) for i, j in enumerate(description.joints, start=1)]
+    parts = []
+    for frame, role, visual in visuals:
+        if visual is not None:
+            roll, pitch, yaw = visual.rpy
+            R = rot_z(yaw) @ rot_y(pitch) @ rot_x(roll)
+            parts.append(
+                MeshPart(frame, role, visual.mesh, visual.scale, visual.xyz, wxyz(R), visual.color)
+            )
+    return parts
+
+
 def arm_solids(description: ArmDescription) -> list[Solid]:
     """The solids that draw the arm: the base column, a cylinder per link between consecutive
-    joint origins, a housing along each joint axis and a sphere at the tool point."""
+    joint origins, a housing along each joint axis and a sphere at the tool point; none of
+    these but the sphere in the frame of a body that has a mesh (`arm_meshes`)."""
+    meshed = {part.frame for part in arm_meshes(description)}
+    return [
+        solid
+        for solid in _all_solids(description)
+        if solid.frame not in meshed or solid.role == "tool"
+    ]
+
+
+def _all_solids(description: ArmDescription) -> list[Solid]:
     offsets = link_offsets(description)
     reach = sum(float(np.linalg.norm(o)) for o in offsets[1:-1]) or 0.5  # a2 + a3 [m]
     r_link = LINK_RADIUS_PER_REACH * reach

@@ -8,6 +8,7 @@ reference point) are written in P.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -15,8 +16,9 @@ import viser
 
 from cellctl.geometry import Array
 from cellctl.kinematics import ArmDescription
-from cellctl.view._arm_model import arm_solids, joint_transforms, wxyz
+from cellctl.view._arm_model import arm_meshes, arm_solids, joint_transforms, wxyz
 from cellctl.view._ink import InkTrace, segments
+from cellctl.view._mesh import Mesh, read_mesh
 from cellctl.view._picture import Picture
 from cellctl.view._rigs import RigScene
 
@@ -158,6 +160,24 @@ class CellScene:
                     cast_shadow=False,
                     receive_shadow=False,
                 )
+        meshes: dict[Path, Mesh] = {}  # each file read once, however many bodies name it
+        for k, part in enumerate(arm_meshes(description)):
+            parent = "/arm" + "".join(f"/f{i + 1}" for i in range(part.frame))
+            if part.mesh not in meshes:
+                meshes[part.mesh] = read_mesh(part.mesh)
+            vertices, faces = meshes[part.mesh]
+            scene.add_mesh_simple(
+                f"{parent}/{part.role}_mesh{k}",
+                vertices,
+                faces,
+                color=part.color or colours[part.role],
+                flat_shading=True,  # a CAD part's faces are flat; STL carries no smoothing
+                scale=part.scale,
+                position=part.position,
+                wxyz=part.wxyz,
+                cast_shadow=False,
+                receive_shadow=False,
+            )
         self._pose_arm(np.zeros(len(frames)), frames)
         return frames
 
