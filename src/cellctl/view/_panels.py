@@ -79,8 +79,8 @@ class Panels:
         gui.main_panel.dock_right()  # docked, not floating over the scene
         self.estop: Any = None
         if on_estop is not None:
-            # The E-STOP alone has an icon: viser reads each icon out of a zip of 4,285 (20–40 ms
-            # apiece), in the daemon, while the browser is loading the page on the same cores.
+            # The E-STOP alone has an icon: viser reads each icon out of a zip of 4,285 of them
+            # (20–40 ms apiece), in the daemon, while the browser loads the page on the same cores.
             self.estop = gui.add_button(
                 ESTOP_LABEL, color="red", icon=viser.Icon.HAND_STOP, hint="stop the robot now"
             )
