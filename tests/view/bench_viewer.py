@@ -3,6 +3,7 @@
     python tests/view/bench_viewer.py jitter [--seconds 15]     # servo jitter ± a browser
     python tests/view/bench_viewer.py cell
     python tests/view/bench_viewer.py ready [--runs 5] [--view-wait 3 0]
+    python tests/view/bench_viewer.py page [--runs 5]
     python tests/view/bench_viewer.py screenshot runs/fixtureless-calibrated.mcap
 
 `jitter`: a fake cell (`fake_cell`, the real streams at their rates) in its own process; a
@@ -19,6 +20,9 @@ start to the arm's pixels on the canvas), the scene updates per second while the
 its page served, loaded, its E-STOP shown and the arm drawn (median and max over `--runs`), in
 a freshly started browser and in one that has shown another WebGL page before. The page times
 the last two by its own clock (`browser.PageClock`).
+
+`page`: the page alone, the same command idle in its wait for a page before the page is opened:
+the E-STOP and the arm after navigation, and how long the page took to create its WebGL context.
 
 `screenshot`: docs/img/viewer.png, a recording replayed and paused 7 s into the drawing.
 """
@@ -273,20 +277,10 @@ def _show_another_webgl_page(driver: Any) -> None:
 def _page_ready_once(driver: Any, wait: float) -> list[float]:
     """[s] after the command started: served, loaded, E-STOP shown and arm drawn (the last two
     by the page's clock)."""
-    from cellctl.cell.config import load_cell
-
-    cell = load_cell(ROOT / "cells" / "fixtureless.toml")
-    port, view_port = free_port_block(len(cell.devices) + 1), free_port_block(1)
-    url = f"http://127.0.0.1:{view_port}/"
     driver.get("about:blank")
     with browser.PageClock(driver, ESTOP_LABEL) as clock:
         started = time.time()  # the page's clock is the epoch's
-        run = subprocess.Popen(
-            [sys.executable, "-m", "cellctl", "run", str(cell.path), "--view", "--view-port",
-             str(view_port), "--port", str(port), "--no-progress", "--duration", "15",
-             "--no-compare-uncorrected", "--run-dir", "/tmp/viewbench", "--view-wait", str(wait)],
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-        )  # fmt: skip
+        run, url = _run_with_view(wait)
         try:
             browser.wait_for(lambda: browser.answers(url), 30, "the viewer's server", poll=0.01)
             served = time.time() - started
@@ -302,6 +296,81 @@ def _page_ready_once(driver: Any, wait: float) -> list[float]:
             run.terminate()
             run.wait(timeout=60)
     return [served, loaded, *(marks[name] - started for name in ("button", "arm"))]
+
+
+def _run_with_view(wait: float) -> tuple[subprocess.Popen[bytes], str]:
+    """`cellctl run cells/fixtureless.toml --view` started, and the URL of its page."""
+    from cellctl.cell.config import load_cell
+
+    cell = load_cell(ROOT / "cells" / "fixtureless.toml")
+    port, view_port = free_port_block(len(cell.devices) + 1), free_port_block(1)
+    run = subprocess.Popen(
+        [sys.executable, "-m", "cellctl", "run", str(cell.path), "--view", "--view-port",
+         str(view_port), "--port", str(port), "--no-progress", "--duration", "15",
+         "--no-compare-uncorrected", "--run-dir", "/tmp/viewbench", "--view-wait", str(wait)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    return run, f"http://127.0.0.1:{view_port}/"
+
+
+# Times each WebGL context the page creates (viser's is the one that takes long in software).
+_CONTEXT_TIMES = """
+window.__contextMs = [];
+const getContext = HTMLCanvasElement.prototype.getContext;
+HTMLCanvasElement.prototype.getContext = function (kind, attributes) {
+  const t = performance.now();
+  const context = getContext.call(this, kind, attributes);
+  if (String(kind).startsWith('webgl')) window.__contextMs.push(performance.now() - t);
+  return context;
+};
+"""
+
+
+def page_alone(runs: int) -> None:
+    """The page's own time, with nothing of the command's beside it: `cellctl run … --view`
+    started and idle in its wait for a first page (--view-wait 60), then, 3 s later, the page
+    opened in a browser that has shown another site's WebGL page. Its E-STOP and its arm by the
+    page's clock after navigation, and how long creating its WebGL contexts took."""
+    rows = []
+    for _ in range(runs):
+        with browser.chromium() as driver:
+            _show_another_webgl_page(driver)
+            rows.append(_page_alone_once(driver))
+        print(
+            f"after navigation: E-STOP {rows[-1][0]:.2f} s, arm {rows[-1][1]:.2f} s; "
+            f"the slowest WebGL context took {rows[-1][2]:.2f} s"
+        )
+    medians = np.median(np.array(rows), axis=0)
+    print(
+        f"the page alone, {runs} runs, medians: E-STOP {medians[0]:.2f} s, arm {medians[1]:.2f} s"
+        f" after navigation; its WebGL context {medians[2]:.2f} s"
+    )
+
+
+def _page_alone_once(driver: Any) -> list[float]:
+    """[s] after navigation: E-STOP shown, arm drawn; the slowest WebGL context's creation."""
+    driver.get("about:blank")
+    run, url = _run_with_view(60.0)
+    try:
+        browser.wait_for(lambda: browser.answers(url), 30, "the viewer's server", poll=0.01)
+        time.sleep(3.0)  # the command idle in its wait
+        timer = driver.execute_cdp_cmd(
+            "Page.addScriptToEvaluateOnNewDocument", {"source": _CONTEXT_TIMES}
+        )
+        with browser.PageClock(driver, ESTOP_LABEL) as clock:
+            navigated = time.time()
+            driver.get(url)
+            marks = browser.wait_for(
+                lambda: {"button", "arm"} <= (m := clock.times()).keys() and m, 60, "the page"
+            )
+        contexts = driver.execute_script("return window.__contextMs") or [0.0]
+        driver.execute_cdp_cmd(
+            "Page.removeScriptToEvaluateOnNewDocument", {"identifier": timer["identifier"]}
+        )
+    finally:
+        run.terminate()
+        run.wait(timeout=60)
+    return [marks["button"] - navigated, marks["arm"] - navigated, max(contexts) / 1e3]
 
 
 def screenshot(recording: Path, out: Path, seconds_drawn: float = 7.0) -> None:
@@ -334,11 +403,11 @@ def screenshot(recording: Path, out: Path, seconds_drawn: float = 7.0) -> None:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("what", choices=("jitter", "cell", "ready", "screenshot"))
+    parser.add_argument("what", choices=("jitter", "cell", "ready", "page", "screenshot"))
     parser.add_argument("recording", type=Path, nargs="?", help="screenshot: the MCAP file")
     parser.add_argument("--seconds", type=float, default=8.0, help="[s] per condition and round")
     parser.add_argument("--rounds", type=int, default=3)
-    parser.add_argument("--runs", type=int, default=5, help="ready: runs of the cell")
+    parser.add_argument("--runs", type=int, default=5, help="ready, page: runs of the cell")
     parser.add_argument(
         "--view-wait", type=float, nargs="+", default=[3.0], help="ready: [s] each, in turn"
     )
@@ -348,6 +417,8 @@ def main() -> int:
         jitter(args.seconds, args.rounds)
     elif args.what == "ready":
         page_ready(args.runs, args.view_wait)
+    elif args.what == "page":
+        page_alone(args.runs)
     elif args.what == "screenshot":
         screenshot(args.recording, args.screenshot or ROOT / "docs" / "img" / "viewer.png")
     else:
