@@ -50,7 +50,9 @@ def test_binary_and_ascii_stl_and_obj_give_the_same_triangles(tmp_path: Path) ->
     corners = np.array([[x, y, z] for x in (0, 2) for y in (0, 3) for z in (0, 5)], dtype=float)
     quads = [[1, 3, 4, 2], [5, 6, 8, 7], [1, 2, 6, 5], [3, 7, 8, 4], [1, 5, 7, 3], [2, 4, 8, 6]]
     obj = read_mesh(write_obj(tmp_path / "o.obj", corners, quads))
-    for vertices, faces in (binary, ascii_):
+    padded = tmp_path / "padded.stl"  # some writers leave bytes after the last triangle
+    padded.write_bytes(b"binary".ljust(80) + (tmp_path / "b.stl").read_bytes()[80:] + b"\0" * 7)
+    for vertices, faces in (binary, ascii_, read_mesh(padded)):
         assert len(vertices) == 8, "an STL's shared corners are merged"
         assert _triangles(vertices, faces) == expected
     vertices, faces = obj

@@ -44,9 +44,13 @@ def read_mesh(path: Path) -> Mesh:
 
 def _stl_corners(data: bytes, path: Path) -> NDArray[np.float64]:
     """(3F, 3): every triangle's three corners, in order."""
+    text = data.lstrip().startswith(b"solid")
     if len(data) >= _STL_HEADER + 4:
         (count,) = struct.unpack_from("<I", data, _STL_HEADER)
-        if count > 0 and len(data) == _STL_HEADER + 4 + count * _STL_TRIANGLE:
+        size = _STL_HEADER + 4 + count * _STL_TRIANGLE
+        # Binary: its size is the count's. Some writers pad the end; some begin the header
+        # with "solid" as ASCII files do, so only an exact size says binary for those.
+        if count > 0 and (len(data) == size or (len(data) > size and not text)):
             records = np.frombuffer(
                 data,
                 dtype=np.dtype([("normal", "<f4", 3), ("corners", "<f4", (3, 3)), ("attr", "<u2")]),
@@ -54,7 +58,7 @@ def _stl_corners(data: bytes, path: Path) -> NDArray[np.float64]:
                 offset=_STL_HEADER + 4,
             )
             return records["corners"].reshape(-1, 3).astype(np.float64)
-    if not data.lstrip().startswith(b"solid"):
+    if not text:
         raise ConfigError(
             f"{path}: not an STL mesh: {len(data)} bytes are neither a binary STL "
             "(80-byte header, a triangle count, 50 bytes a triangle) nor ASCII ('solid …')"
