@@ -8,7 +8,8 @@
     [world]     the simulated cell's true geometry: X_BW (plotter frame in the robot base),
                 X_BS (tracker source), X_RP (palette in the receiver frame); frames as
                 { xyz_mm = [...], rpy_deg = [...] }
-    [robot]     `cellctl.devices.robot_config.RobotDeviceConfig` fields
+    [robot]     `cellctl.devices.robot_config.RobotDeviceConfig` fields; `robot` a name under
+                robots/ or a robot file (relative to the cell file), read with the cell
     [plotter]   `cellctl.devices.plotter.PlotterDeviceConfig` fields, `motion` a table
     [tracker]   `cellctl.devices.tracker.TrackerDeviceConfig` fields, `spec` a table
     [juggler]   a rig beside the robot (or alone): `cellctl.devices.juggler.JugglerDeviceConfig`
@@ -40,6 +41,7 @@ from cellctl.devices.tracker import TrackerDeviceConfig
 from cellctl.errors import ConfigError
 from cellctl.geometry import Array
 from cellctl.planning.palette_motion import PaletteMotion
+from cellctl.robots import load_arm
 
 ARM_DEVICES = ("plotter", "tracker", "robot")  # started in this order: truth, sensor, arm
 RIG_CONFIGS = {  # rig kind: its device's config class (module, name), imported when checked
@@ -210,6 +212,24 @@ def _table(data: Mapping[str, Any], name: str, where: str) -> dict[str, Any]:
     return dict(value)
 
 
+def _robot_file(robot: dict[str, Any], path: Path) -> dict[str, Any]:
+    """The [robot] table with its robot file settled: a name under robots/ as it is, a path
+    (ending .toml) relative to the cell file, as task files are. The file is read now, so that
+    a bad one is refused naming this field before any process starts, and every process gets
+    the absolute path, whatever its working directory."""
+    where = f"{path} [robot].robot"
+    name = robot.get("robot", "crs-a255")
+    if not isinstance(name, str) or not name:
+        raise ConfigError(f"{where}: expected a robot name or a robot file, got {name!r}")
+    if name.endswith(".toml"):
+        name = str((path.parent / name).resolve())
+    try:
+        load_arm(name)
+    except ConfigError as error:
+        raise ConfigError(f"{where}: {error}") from None
+    return {**robot, "robot": name}
+
+
 def _mesh(bus: Mapping[str, Any], where: str) -> MeshPlan:
     refuse_unknown(bus, {"mode", "host", "port", "connect"}, where)
     mode = bus.get("mode", "peer")
@@ -284,6 +304,8 @@ def _arm(data: Mapping[str, Any], cell: Mapping[str, Any], path: Path) -> ArmCel
     for n, X in frames.items():
         if X is None:
             raise ConfigError(f"{where} [world].{n}: missing (the simulated cell's true geometry)")
+    tables = {kind: _table(data, kind, where) for kind in ARM_DEVICES}
+    tables["robot"] = _robot_file(tables["robot"], path)
     arm = ArmCell(
         task=task,
         calibration=calibration,
@@ -291,7 +313,7 @@ def _arm(data: Mapping[str, Any], cell: Mapping[str, Any], path: Path) -> ArmCel
         X_BW=frames["X_BW"],  # type: ignore[arg-type]
         X_BS=frames["X_BS"],  # type: ignore[arg-type]
         X_RP=frames["X_RP"],  # type: ignore[arg-type]
-        tables={kind: _table(data, kind, where) for kind in ARM_DEVICES},
+        tables=tables,
     )
     robot = dict(arm.device_config("robot"))
     robot.pop("calibration", None)  # may not exist yet: `cellctl run` makes it
