@@ -67,6 +67,7 @@ def test_binary_and_ascii_stl_and_obj_give_the_same_triangles(tmp_path: Path) ->
     ("name", "content", "why"),
     [
         ("cut.stl", b"\0" * 80 + b"\x0c\0\0\0" + b"\0" * 100, "neither a binary STL"),
+        ("empty.stl", b"solid empty".ljust(80) + b"\0\0\0\0", "a binary STL of no triangles"),
         ("four.stl", b"solid x\n" + b"vertex 0 0 0\n" * 4 + b"endsolid\n", "4 vertices"),
         ("word.stl", b"solid x\nvertex 0 0 zero\nvertex 0 0 0\nvertex 1 0 0\n", "not three"),
         ("nan.stl", b"solid x\nvertex nan 0 0\nvertex 0 1 0\nvertex 1 0 0\n", "not finite"),

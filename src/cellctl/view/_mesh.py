@@ -50,6 +50,8 @@ def _stl_corners(data: bytes, path: Path) -> NDArray[np.float64]:
         size = _STL_HEADER + 4 + count * _STL_TRIANGLE
         # Binary: its size is the count's. Some writers pad the end; some begin the header
         # with "solid" as ASCII files do, so only an exact size says binary for those.
+        if count == 0 and len(data) == size:
+            raise ConfigError(f"{path}: a binary STL of no triangles")
         if count > 0 and (len(data) == size or (len(data) > size and not text)):
             records = np.frombuffer(
                 data,
