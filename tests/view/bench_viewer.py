@@ -4,6 +4,7 @@
     python tests/view/bench_viewer.py cell
     python tests/view/bench_viewer.py ready [--runs 5] [--view-wait 3 0]
     python tests/view/bench_viewer.py page [--runs 5]
+    python tests/view/bench_viewer.py meshes [--runs 5] [--triangles 0 20000 100000]
     python tests/view/bench_viewer.py screenshot runs/fixtureless-calibrated.mcap
 
 `jitter`: a fake cell (`fake_cell`, the real streams at their rates) in its own process; a
@@ -23,6 +24,8 @@ the last two by its own clock (`browser.PageClock`).
 
 `page`: the page alone, the same command idle in its wait for a page before the page is opened:
 the E-STOP and the arm after navigation, and how long the page took to create its WebGL context.
+
+`meshes`: what a robot file's meshes cost the page, against the arm drawn from its solids.
 
 `screenshot`: docs/img/viewer.png, a recording replayed and paused 7 s into the drawing.
 """
@@ -373,6 +376,68 @@ def _page_alone_once(driver: Any) -> list[float]:
     return [marks["button"] - navigated, marks["arm"] - navigated, max(contexts) / 1e3]
 
 
+def mesh_cost(runs: int, sizes: list[int]) -> None:
+    """What meshes cost the page: a live viewer on a fake cell drawing the arm from its solids
+    (0) or from a robot file whose five links each name a sphere of about `size` triangles,
+    the sizes alternating run by run, each page in a browser of its own that has shown another
+    site's WebGL page. Prints start_viewer's time and the E-STOP and the arm after navigation."""
+    import tempfile
+
+    from tests.view import fake_cell
+    from tests.view.meshes import robot_with_meshes
+
+    from cellctl.bus.config import BusConfig
+
+    rows: dict[int, list[list[float]]] = {size: [] for size in sizes}
+    cell = fake_cell.FakeCell(free_port_block(1))
+    try:
+        with tempfile.TemporaryDirectory() as folder:
+            robots = {
+                size: robot_with_meshes(Path(folder) / str(size), triangles=size) if size else None
+                for size in sizes
+            }
+            for _ in range(runs):
+                for size, robot in robots.items():
+                    started = time.perf_counter()
+                    viewer = start_viewer(
+                        BusConfig.connector(cell.port),
+                        fake_cell.CELL,
+                        port=free_port_block(1),
+                        robot=robot or "crs-a255",
+                        X_BW=fake_cell.X_BW,
+                        X_BS=fake_cell.X_BS,
+                    )
+                    up = time.perf_counter() - started
+                    try:
+                        with browser.chromium() as driver:
+                            _show_another_webgl_page(driver)
+                            with browser.PageClock(driver, ESTOP_LABEL) as clock:
+                                navigated = time.time()
+                                driver.get(viewer.url)
+                                marks = browser.wait_for(
+                                    lambda: {"button", "arm"} <= (m := clock.times()).keys() and m,
+                                    120,
+                                    "the page",
+                                )
+                    finally:
+                        viewer.close()
+                    row = [up, marks["button"] - navigated, marks["arm"] - navigated]
+                    rows[size].append(row)
+                    print(
+                        f"{size:>7} triangles a link: start_viewer {row[0]:.2f} s, after "
+                        f"navigation E-STOP {row[1]:.2f} s, arm {row[2]:.2f} s"
+                    )
+    finally:
+        cell.close()
+    for size, values in rows.items():
+        up, button, arm = np.median(np.array(values), axis=0)
+        what = f"{size} triangles a link" if size else "the solids"
+        print(
+            f"{what}, {runs} runs, medians: start_viewer {up:.2f} s, E-STOP {button:.2f} s, "
+            f"arm {arm:.2f} s after navigation"
+        )
+
+
 def screenshot(recording: Path, out: Path, seconds_drawn: float = 7.0) -> None:
     """The docs' picture: a replay, paused `seconds_drawn` into the drawing, Tip error tab."""
     from cellctl.cell.config import load_cell
@@ -403,13 +468,16 @@ def screenshot(recording: Path, out: Path, seconds_drawn: float = 7.0) -> None:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("what", choices=("jitter", "cell", "ready", "page", "screenshot"))
+    parser.add_argument("what", choices=("jitter", "cell", "ready", "page", "meshes", "screenshot"))
     parser.add_argument("recording", type=Path, nargs="?", help="screenshot: the MCAP file")
     parser.add_argument("--seconds", type=float, default=8.0, help="[s] per condition and round")
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--runs", type=int, default=5, help="ready, page: runs of the cell")
     parser.add_argument(
         "--view-wait", type=float, nargs="+", default=[3.0], help="ready: [s] each, in turn"
+    )
+    parser.add_argument(
+        "--triangles", type=int, nargs="+", default=[0, 20_000, 100_000], help="meshes: per link"
     )
     parser.add_argument("--screenshot", type=Path, default=None)
     args = parser.parse_args()
@@ -419,6 +487,8 @@ def main() -> int:
         page_ready(args.runs, args.view_wait)
     elif args.what == "page":
         page_alone(args.runs)
+    elif args.what == "meshes":
+        mesh_cost(args.runs, args.triangles)
     elif args.what == "screenshot":
         screenshot(args.recording, args.screenshot or ROOT / "docs" / "img" / "viewer.png")
     else:

@@ -34,6 +34,18 @@ def box(lower: tuple[float, float, float], upper: tuple[float, float, float]) ->
     return (lo + CUBE_CORNERS * (hi - lo))[CUBE_FACES]
 
 
+def sphere(triangles: int, radius: float, centre: tuple[float, float, float]) -> np.ndarray:
+    """(≈ triangles, 3, 3): a latitude-longitude sphere of about that many triangles."""
+    n = max(2, int(np.sqrt(triangles / 2)))
+    theta, phi = np.meshgrid(np.linspace(0, np.pi, n + 1), np.linspace(0, 2 * np.pi, n + 1))
+    P = radius * np.stack(
+        [np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)], axis=-1
+    ) + np.asarray(centre)
+    a, b, c, d = P[:-1, :-1], P[1:, :-1], P[1:, 1:], P[:-1, 1:]
+    quads = [np.stack(corners, axis=-2).reshape(-1, 3, 3) for corners in ((a, b, c), (a, c, d))]
+    return np.concatenate(quads)
+
+
 def write_binary_stl(path: Path, triangles: np.ndarray) -> Path:
     records = [struct.pack("<12fH", *np.zeros(3), *t.ravel(), 0) for t in triangles]
     header = b"solid-looking header".ljust(80)  # binary STLs may begin "solid" too
@@ -59,9 +71,10 @@ def write_obj(path: Path, vertices: np.ndarray, quads: list[list[int]]) -> Path:
     return path
 
 
-def robot_with_meshes(folder: Path, **visual: Any) -> Path:
-    """The shipped robot file with a box mesh (in mm) for the base and for every link, each
-    box along its link (frame i's x axis for the arm links), the file and meshes in `folder`."""
+def robot_with_meshes(folder: Path, triangles: int = 0, **visual: Any) -> Path:
+    """The shipped robot file with a mesh (in mm) for the base and for every link, the file and
+    meshes in `folder`: boxes along the links (frame i's x axis for the arm links), or with
+    `triangles`, a sphere of about that many triangles for each link."""
     data = tomllib.loads(ROBOT_FILE.read_text(encoding="utf-8"))
     data = copy.deepcopy(data)
     meshes = folder / "meshes"
@@ -70,8 +83,12 @@ def robot_with_meshes(folder: Path, **visual: Any) -> Path:
     write_binary_stl(meshes / "turret.stl", box((-50, -50, -40), (50, 50, 40)))
     write_binary_stl(meshes / "arm.stl", box((0, -25, -25), (254, 25, 25)))
     write_binary_stl(meshes / "wrist.stl", box((-15, -15, -15), (15, 15, 60)))
+    names = ("turret", "arm", "arm", "wrist", "wrist")
+    if triangles:
+        write_binary_stl(meshes / "sphere.stl", sphere(triangles, 60.0, (120.0, 0.0, 0.0)))
+        names = ("sphere",) * 5
     data["base"] = {"visual": {"mesh": "meshes/base.stl", "scale": 0.001, **visual}}
-    for joint, mesh in zip(data["joint"], ("turret", "arm", "arm", "wrist", "wrist"), strict=True):
+    for joint, mesh in zip(data["joint"], names, strict=True):
         joint["link"]["visual"] = {"mesh": f"meshes/{mesh}.stl", "scale": 0.001, **visual}
     path = folder / "meshed-robot.toml"
     path.write_text(dump_robot(data), encoding="utf-8")
