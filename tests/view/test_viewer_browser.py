@@ -144,7 +144,10 @@ def test_the_page_clock_marks_the_estop_and_the_arm_as_the_screenshots_see_them(
                 browser.button(driver, ESTOP_LABEL)
                 seen = time.time()
                 marks = wait_for(lambda: "button" in (m := clock.times()) and m, 1.0, "the mark")
-                assert marks["button"] <= seen + 0.1  # one frame after the DOM has it, at most
+                # The frame that paints the button may wait behind one of the page's long
+                # script tasks (0.1–0.6 s each while it starts); a WebDriver poll was 0.3–0.8 s
+                # late. A fresh-check saw the frame 0.22 s after the DOM had the button.
+                assert marks["button"] <= seen + 0.6
                 if draw_arm:
                     wait_for(lambda: arm_pixels(driver) > browser.ARM_PIXELS, READY_BOUND_S, "arm")
                     seen = time.time()
