@@ -5,6 +5,11 @@ Tip error: for every `joints` sample of the robot there is a `task` sample with 
 measured joints through FK into B and through the palette's *true* pose at that stamp,
 X_BP = X_BW · X_WP(stamp) (the plotter's `palette` stream, interpolated), into P; the error is
 its distance to the reference. Neither the estimator nor the calibration enters the figure.
+
+Only where the truth was recorded: a pen-down sample whose two neighbouring `palette` samples
+are more than TRUTH_GAP_S apart (the plotter publishes every 2 ms) has no honest truth, and is
+left out of the figures and counted (`pen_down_samples_without_truth`). A full-suite run once
+recorded an 8 s gap in the plotter's stream; interpolated across it, the error came to 25 mm.
 """
 
 from __future__ import annotations
@@ -24,16 +29,19 @@ from cellctl.geometry import Array, interpolate_pose, points_in_frames
 from cellctl.recording import read_bus_messages
 from cellctl.robots import Arm
 
+TRUTH_GAP_S = 0.05  # [s] the widest gap in the palette's truth a tip sample is interpolated in
+
 
 @dataclass(frozen=True)
 class TipTrace:
     t: Array  # (N,) [s] stamps with the pen down
     tip_P: Array  # (N, 3) [m] measured tip in the true palette frame
     reference_P: Array  # (N, 3) [m]
+    without_truth: int = 0  # pen-down samples left out: no truth recorded near them
 
     @classmethod
-    def empty(cls) -> TipTrace:
-        return cls(np.empty(0), np.empty((0, 3)), np.empty((0, 3)))
+    def empty(cls, without_truth: int = 0) -> TipTrace:
+        return cls(np.empty(0), np.empty((0, 3)), np.empty((0, 3)), without_truth)
 
     @property
     def error_mm(self) -> Array:
@@ -73,20 +81,23 @@ def read_run(path: Path, cell: str, robot: str = "robot", plotter: str = "plotte
 def tip_trace(arm: Arm, record: RunRecord, X_BW: Array) -> TipTrace:
     stamps = [s for s in sorted(record.joints) if s in record.task and record.task[s].pen_down]
     truth_t = [s for s, _ in record.palette]
-    keep, X_BP = [], []
+    keep, X_BP, without_truth = [], [], 0
     for s in stamps:
         i = bisect.bisect_right(truth_t, s)
         if i == 0 or i == len(truth_t):
             continue  # outside the truth's span: no honest figure there
         (t0, X0), (t1, X1) = record.palette[i - 1], record.palette[i]
+        if t1 - t0 > TRUTH_GAP_S:
+            without_truth += 1  # inside a gap in the recorded truth
+            continue
         keep.append(s)
         X_BP.append(X_BW @ interpolate_pose(s, t0, X0, t1, X1))
     if not keep:
-        return TipTrace.empty()
+        return TipTrace.empty(without_truth)
     q = np.array([record.joints[s].q for s in keep])
     tip_P = points_in_frames(arm.fk(q)[:, :3, 3], np.array(X_BP))
     reference = np.array([record.task[s].p_P for s in keep])
-    return TipTrace(np.array(keep), tip_P, reference)
+    return TipTrace(np.array(keep), tip_P, reference, without_truth)
 
 
 def stops(modes: Iterable[RobotMode]) -> list[dict[str, Any]]:
@@ -115,6 +126,7 @@ def figures(record: RunRecord, trace: TipTrace, path: Path) -> dict[str, Any]:
         "tip_error_max_mm": float(e.max()) if len(e) else None,
         "tip_error_p95_mm": float(np.percentile(e, 95)) if len(e) else None,
         "pen_down_samples": len(e),
+        "pen_down_samples_without_truth": trace.without_truth,
         "pen_down_seconds": drawn,
         "final_mode": record.modes[-1].mode if record.modes else None,
         "stops": stops(record.modes),
