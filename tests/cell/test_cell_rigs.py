@@ -114,7 +114,7 @@ def test_the_lab_runs_the_robot_cell_and_every_rig_side_by_side(tmp_path: Path) 
     report = run_cell(cell, RunOptions(run_dir=tmp_path, progress=False))
     assert report["ended_by"] == "task done", report
     # the figures are the recording's: with a gap in the plotter's truth they are not the run's
-    assert report["pen_down_samples_without_truth"] == 0, "the recording lost the truth"
+    assert report["pen_down_samples_without_truth"] == 0, report["recording_gaps"]
     assert report["tip_error_rms_mm"] < 0.3 and report["pen_down_seconds"] > 0.7
     assert report["juggler"]["trials_recorded"] == 3 and report["juggler"]["summary_recorded"]
     assert report["pendulum"]["summary_recorded"]

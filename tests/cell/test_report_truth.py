@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from cellctl.bus.messages import JointState, TaskPoint
-from cellctl.cell.report import TRUTH_GAP_S, RunRecord, figures, tip_trace
+from cellctl.cell.report import TRUTH_GAP_S, RunRecord, figures, recording_gaps, tip_trace
 from cellctl.robots import load_arm
 
 Q = (0.1, -1.2, 1.4, -0.2, 0.0)
@@ -42,3 +42,21 @@ def test_gaps_up_to_the_bound_are_interpolated() -> None:
     pen = np.arange(0.1, 1.9, 0.004)
     trace = tip_trace(load_arm("crs-a255"), _record(truth, pen), np.eye(4))
     assert trace.without_truth == 0 and len(trace.t) == len(pen)
+
+
+def test_the_report_names_each_stream_whose_recording_has_a_hole() -> None:
+    record = _record(np.arange(0.0, 2.0, 0.002), np.arange(0.1, 1.9, 0.004))
+    steady = list(np.arange(0.0, 10.0, 0.002))
+    tracker = np.arange(1.0, 10.0, 1 / 120)
+    tracker[500:] += 0.02  # one late sample: 28 ms, under the bound
+    record.stamps = {
+        "cellctl/c/plotter/palette": [t for t in steady if not 5.0 < t < 8.5],  # 3.5 s lost
+        "cellctl/c/robot/joints": list(np.arange(0.0, 10.0, 0.004)),
+        "cellctl/c/robot/status": [float(t) for t in range(10)],  # 1 Hz: not judged
+        "cellctl/c/tracker/pose": list(tracker),
+    }
+    gaps = recording_gaps(record)
+    assert set(gaps) == {"cellctl/c/plotter/palette"}, gaps
+    hole = gaps["cellctl/c/plotter/palette"]
+    assert abs(hole["gap_s"] - 3.502) < 0.003 and abs(hole["after_s"] - 5.0) < 0.003
+    assert abs(hole["typical_s"] - 0.002) < 1e-9

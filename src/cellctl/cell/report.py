@@ -17,7 +17,7 @@ from __future__ import annotations
 import bisect
 import json
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -55,6 +55,7 @@ class RunRecord:
     palette: list[tuple[float, Array]]  # (stamp, X_WP) in order
     modes: list[RobotMode]
     status: dict[str, list[Status]]
+    stamps: dict[str, list[float]] = field(default_factory=dict)  # every topic's, as recorded
 
 
 def read_run(path: Path, cell: str, robot: str = "robot", plotter: str = "plotter") -> RunRecord:
@@ -63,6 +64,7 @@ def read_run(path: Path, cell: str, robot: str = "robot", plotter: str = "plotte
     for topic, message in read_bus_messages(path):
         if not topic.startswith(prefix):
             continue
+        record.stamps.setdefault(topic, []).append(message.stamp)
         device, _, stream = topic[len(prefix) :].partition("/")
         if device == robot and stream == JOINTS and isinstance(message, JointState):
             record.joints[message.stamp] = message
@@ -100,6 +102,30 @@ def tip_trace(arm: Arm, record: RunRecord, X_BW: Array) -> TipTrace:
     return TipTrace(np.array(keep), tip_P, reference, without_truth)
 
 
+def recording_gaps(
+    record: RunRecord, factor: float = 10.0, floor_s: float = TRUTH_GAP_S
+) -> dict[str, dict[str, float]]:
+    """Streams whose recording has a hole: a gap between stamps longer than `factor` times
+    the stream's typical interval and than `floor_s`, with when it began (after the
+    recording's first stamp). Streams of fewer than 20 messages (events, 1 Hz status) are not
+    judged."""
+    starts = [s[0] for s in record.stamps.values() if s]
+    gaps: dict[str, dict[str, float]] = {}
+    for topic, stamps in record.stamps.items():
+        if len(stamps) < 20:
+            continue
+        t = np.sort(np.asarray(stamps))
+        d = np.diff(t)
+        typical, k = float(np.median(d)), int(np.argmax(d))
+        if d[k] > max(floor_s, factor * typical):
+            gaps[topic] = {
+                "gap_s": float(d[k]),
+                "after_s": float(t[k] - min(starts)),
+                "typical_s": typical,
+            }
+    return gaps
+
+
 def stops(modes: Iterable[RobotMode]) -> list[dict[str, Any]]:
     """Each stop: why, when it began, and how long the arm took to come to rest."""
     found: list[dict[str, Any]] = []
@@ -127,6 +153,7 @@ def figures(record: RunRecord, trace: TipTrace, path: Path) -> dict[str, Any]:
         "tip_error_p95_mm": float(np.percentile(e, 95)) if len(e) else None,
         "pen_down_samples": len(e),
         "pen_down_samples_without_truth": trace.without_truth,
+        "recording_gaps": recording_gaps(record),
         "pen_down_seconds": drawn,
         "final_mode": record.modes[-1].mode if record.modes else None,
         "stops": stops(record.modes),
