@@ -193,9 +193,7 @@ def cell_run(screenshot: Path | None) -> None:
                 served = time.time() - started
                 driver.get(viewer.url)
                 loaded = time.time() - started
-                marks = browser.wait_for(
-                    lambda: {"button", "arm"} <= (m := clock.times()).keys() and m, 60, "the page"
-                )
+                marks = clock.ready(60)
                 interactive, ready = (marks[name] - started for name in ("button", "arm"))
                 clock.close()
                 browser.wait_for(lambda: len(viewer.source.ink) > 500, 60, "2 s of ink")
@@ -289,10 +287,7 @@ def _page_ready_once(driver: Any, wait: float) -> list[float]:
             served = time.time() - started
             driver.get(url)
             loaded = time.time() - started
-            # Cheap polls of the page's marks: no screenshots competing with the page for the CPU
-            marks = browser.wait_for(
-                lambda: {"button", "arm"} <= (m := clock.times()).keys() and m, 60, "the page"
-            )
+            marks = clock.ready(60)
             browser.button(driver, ESTOP_LABEL)  # what the page marked is there
             assert browser.arm_pixels(driver) > browser.ARM_PIXELS, "the arm marked, not shown"
         finally:
@@ -363,9 +358,7 @@ def _page_alone_once(driver: Any) -> list[float]:
         with browser.PageClock(driver, ESTOP_LABEL) as clock:
             navigated = time.time()
             driver.get(url)
-            marks = browser.wait_for(
-                lambda: {"button", "arm"} <= (m := clock.times()).keys() and m, 60, "the page"
-            )
+            marks = clock.ready(60)
         contexts = driver.execute_script("return window.__contextMs") or [0.0]
         driver.execute_cdp_cmd(
             "Page.removeScriptToEvaluateOnNewDocument", {"identifier": timer["identifier"]}
@@ -414,11 +407,7 @@ def mesh_cost(runs: int, sizes: list[int]) -> None:
                             with browser.PageClock(driver, ESTOP_LABEL) as clock:
                                 navigated = time.time()
                                 driver.get(viewer.url)
-                                marks = browser.wait_for(
-                                    lambda: {"button", "arm"} <= (m := clock.times()).keys() and m,
-                                    120,
-                                    "the page",
-                                )
+                                marks = clock.ready(120)
                     finally:
                         viewer.close()
                     row = [up, marks["button"] - navigated, marks["arm"] - navigated]

@@ -222,6 +222,13 @@ class PageClock:
         marks = self._driver.execute_script("return window.__pageClock || {}")
         return {name: float(ms) / 1e3 for name, ms in marks.items()}
 
+    def ready(self, timeout: float) -> dict[str, float]:
+        """Both marks, once the page has made them (cheap polls: no screenshots competing with
+        the page for the CPU)."""
+        return wait_for(
+            lambda: {"button", "arm"} <= (m := self.times()).keys() and m, timeout, "the page"
+        )
+
     def close(self) -> None:
         self._driver.execute_cdp_cmd(
             "Page.removeScriptToEvaluateOnNewDocument", {"identifier": self._identifier}

@@ -3,7 +3,6 @@ names them."""
 
 from __future__ import annotations
 
-import copy
 import struct
 import tomllib
 from pathlib import Path
@@ -76,7 +75,6 @@ def robot_with_meshes(folder: Path, triangles: int = 0, **visual: Any) -> Path:
     meshes in `folder`: boxes along the links (frame i's x axis for the arm links), or with
     `triangles`, a sphere of about that many triangles for each link."""
     data = tomllib.loads(ROBOT_FILE.read_text(encoding="utf-8"))
-    data = copy.deepcopy(data)
     meshes = folder / "meshes"
     meshes.mkdir(parents=True, exist_ok=True)
     write_binary_stl(meshes / "base.stl", box((-60, -60, 0), (60, 60, 254)))

@@ -4,7 +4,6 @@ test_viewer_browser.py.)"""
 
 from __future__ import annotations
 
-import copy
 import re
 import tomllib
 from pathlib import Path
@@ -100,7 +99,7 @@ def test_a_robot_file_names_its_meshes_relative_to_itself(tmp_path: Path) -> Non
 
 
 def _meshed_copy(tmp_path: Path, visual: Any, where: str = "joint") -> Path:
-    data = copy.deepcopy(tomllib.loads(ROBOT_FILE.read_text(encoding="utf-8")))
+    data = tomllib.loads(ROBOT_FILE.read_text(encoding="utf-8"))
     write_binary_stl(tmp_path / "arm.stl", BOX)
     if where == "joint":
         data["joint"][2]["link"]["visual"] = visual
