@@ -36,8 +36,8 @@ if TYPE_CHECKING:
 
 # With --view the cell's start (the daemon's imports, three device processes importing and
 # building) waits for the first page to draw itself: on two cores it took the page's CPU, and
-# the arm came 0.3 s later in a running browser, 0.6 s in a fresh one (bench_viewer.py ready).
-# The operator sees the cell from its start.
+# the arm came 0.8 s later in a running browser, 1.3 s in a fresh one (bench_viewer.py ready
+# --view-wait 3 0; docs/viewer.md). The operator sees the cell from its start.
 VIEW_WAIT_S = 3.0  # [s] after the server starts: how long a first page is waited for
 PAGE_SETTLE_S = 1.5  # [s] after the first page connects (its 3-D view is up): its first frames
 
