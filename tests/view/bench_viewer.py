@@ -1,9 +1,9 @@
 """What the viewer costs and how fast it is: the figures of docs/viewer.md.
 
-    python tests/view/bench_viewer.py jitter [--seconds 15]     # servo jitter ± a browser
+    python tests/view/bench_viewer.py jitter [--seconds 15] [--rendering ...]  # ± a browser
     python tests/view/bench_viewer.py cell
-    python tests/view/bench_viewer.py ready [--runs 5] [--view-wait 3 0]
-    python tests/view/bench_viewer.py page [--runs 5]
+    python tests/view/bench_viewer.py ready [--runs 5] [--view-wait 3 0] [--rendering ...]
+    python tests/view/bench_viewer.py page [--runs 5] [--rendering ...]
     python tests/view/bench_viewer.py meshes [--runs 5] [--triangles 0 20000 100000]
     python tests/view/bench_viewer.py screenshot runs/fixtureless-calibrated.mcap
 
@@ -24,6 +24,11 @@ the last two by its own clock (`browser.PageClock`).
 
 `page`: the page alone, the same command idle in its wait for a page before the page is opened:
 the E-STOP and the arm after navigation, and how long the page took to create its WebGL context.
+
+`--rendering` (ready, page, jitter): the browser's ways of running without a GPU
+(`browser.RENDERING`), each in turn, run by run: "software" (the default; a browser on a
+machine without a GPU) and "swiftshader-as-gpu" (Chromium's test-bot mode, what the tests used
+until it had a name).
 
 `meshes`: what a robot file's meshes cost the page, against the arm drawn from its solids.
 
@@ -113,15 +118,23 @@ def _finish(process: subprocess.Popen[str]) -> str:
     return out.strip()
 
 
-NONE, VIEWER_ONLY, BROWSER = "no viewer", "viewer, no browser", "viewer + headless chromium"
+NONE, VIEWER_ONLY = "no viewer", "viewer, no browser"
 
 
-def jitter(seconds: float, rounds: int) -> None:
-    """Each round: the viewer alone, then with the browser, then no viewer; pooled."""
+def _with_browser(rendering: str) -> str:
+    return f"viewer + chromium, {rendering}"
+
+
+def jitter(seconds: float, rounds: int, renderings: list[str]) -> None:
+    """Each round: the viewer alone, then with the browser in each of `renderings`, then no
+    viewer; pooled, and per round. A round that catches one of the machine's disturbances
+    (hundreds of µs in any condition) decides a pooled p99, so the median of the rounds' p99s
+    is printed beside it."""
     bus_port = free_port_block(1)
     cell, _ = _started([FAKE, str(bus_port), str(ROOT)])
-    errors: dict[str, list[float]] = {NONE: [], VIEWER_ONLY: [], BROWSER: []}
-    p99s: dict[str, list[float]] = {k: [] for k in errors}
+    names = [VIEWER_ONLY, *(_with_browser(r) for r in renderings), NONE]
+    errors: dict[str, list[float]] = {name: [] for name in names}
+    p99s: dict[str, list[float]] = {name: [] for name in names}
     rates: list[str] = []
 
     def measure(name: str) -> None:
@@ -136,10 +149,11 @@ def jitter(seconds: float, rounds: int) -> None:
             try:
                 time.sleep(1.0)
                 measure(VIEWER_ONLY)
-                with browser.chromium() as driver:
-                    driver.get(url.replace("localhost", "127.0.0.1"))
-                    browser.wait_for(lambda: browser.arm_pixels(driver) > 1000, 60, "the arm")
-                    measure(BROWSER)
+                for rendering in renderings:
+                    with browser.chromium(rendering) as driver:
+                        driver.get(url.replace("localhost", "127.0.0.1"))
+                        browser.wait_for(lambda: browser.arm_pixels(driver) > 1000, 60, "the arm")
+                        measure(_with_browser(rendering))
                 rates.append(_finish(viewer).splitlines()[0])
             finally:
                 if viewer.poll() is None:
@@ -151,14 +165,17 @@ def jitter(seconds: float, rounds: int) -> None:
         a = np.asarray(e)
         rounds_p99 = " ".join(f"{p:.0f}" for p in p99s[name])
         print(
-            f"{name:28s} |period error| p50 {np.percentile(a, 50):5.1f} µs  "
+            f"{name:36s} |period error| p50 {np.percentile(a, 50):5.1f} µs  "
             f"p99 {np.percentile(a, 99):7.1f} µs  max {a.max():8.1f} µs  "
             f"({len(a)} periods; p99 per round {rounds_p99})"
         )
-    p99 = {name: float(np.percentile(e, 99)) for name, e in errors.items()}
-    print(f"p99 ratio, viewer + browser / viewer alone: {p99[BROWSER] / p99[VIEWER_ONLY]:.2f}")
-    print(f"p99 ratio, viewer + browser / no viewer:    {p99[BROWSER] / p99[NONE]:.2f}")
-    print(f"p99 ratio, viewer alone / no viewer:        {p99[VIEWER_ONLY] / p99[NONE]:.2f}")
+    pooled = {name: float(np.percentile(e, 99)) for name, e in errors.items()}
+    median = {name: float(np.median(p)) for name, p in p99s.items()}
+    for name in names[:-1]:
+        print(
+            f"p99 ratio, {name} / no viewer: pooled {pooled[name] / pooled[NONE]:.2f}, "
+            f"median of the rounds' {median[name] / max(median[NONE], 1.0):.2f}"
+        )
     print(f"scene updates per second (whole run, last 5 s) per round: {'; '.join(rates)}")
 
 
@@ -216,33 +233,40 @@ def cell_run(screenshot: Path | None) -> None:
         run.wait(timeout=120)
 
 
-def page_ready(runs: int, waits: list[float]) -> None:
+def page_ready(runs: int, waits: list[float], renderings: list[str]) -> None:
     """The target's own measure, `runs` times in each of two browsers: from `cellctl run
     cells/fixtureless.toml --view` starting to the page served, loaded, its E-STOP shown and
     the arm's pixels on the canvas. Each run has a headless chromium of its own, idle on
     about:blank when the command starts: "fresh", just started; "warmed", having shown another
     site's WebGL page first (a plain one, no viser), as an operator's running browser has. The
     command starts the cell once the page has drawn itself, or after --view-wait without a
-    page; each of `waits` is run in turn, run by run (0: the cell starts at once).
+    page; each of `waits` is run in turn, run by run (0: the cell starts at once), and in each
+    of the browser's `renderings`.
 
     The page times its E-STOP and its arm by its own clock (`browser.PageClock`): a WebDriver
     poll waits behind the page's scripts, and a screenshot poll takes the page's CPU."""
     stages = ("served", "loaded", "E-STOP shown", "arm drawn")
-    kinds = [(wait, kind) for wait in waits for kind in ("fresh", "warmed")]
-    times: dict[tuple[float, str], list[list[float]]] = {key: [] for key in kinds}
+    kinds = [
+        (rendering, wait, kind)
+        for rendering in renderings
+        for wait in waits
+        for kind in ("fresh", "warmed")
+    ]
+    times: dict[tuple[str, float, str], list[list[float]]] = {key: [] for key in kinds}
     for _ in range(runs):
-        for wait, browser_kind in kinds:
-            with browser.chromium() as driver:
+        for rendering, wait, browser_kind in kinds:
+            with browser.chromium(rendering) as driver:
                 if browser_kind == "warmed":
                     _show_another_webgl_page(driver)
                 row = _page_ready_once(driver, wait)
-            times[wait, browser_kind].append(row)
+            times[rendering, wait, browser_kind].append(row)
             named = "  ".join(f"{name} {t:.2f}" for name, t in zip(stages, row, strict=True))
-            print(f"--view-wait {wait:g} {browser_kind:<7} {named} s")
-    for (wait, browser_kind), rows in times.items():
+            print(f"{rendering:<18} --view-wait {wait:g} {browser_kind:<7} {named} s")
+    for (rendering, wait, browser_kind), rows in times.items():
         columns = np.array(rows).T
         print(
-            f"{browser_kind} browser, --view-wait {wait:g}, {runs} runs, after the command started:"
+            f"{rendering}, {browser_kind} browser, --view-wait {wait:g}, {runs} runs, after the "
+            "command started:"
         )
         for name, column in zip(stages, columns, strict=True):
             print(f"  {name:<13} median {np.median(column):5.2f} s  max {column.max():5.2f} s")
@@ -324,25 +348,28 @@ HTMLCanvasElement.prototype.getContext = function (kind, attributes) {
 """
 
 
-def page_alone(runs: int) -> None:
+def page_alone(runs: int, renderings: list[str]) -> None:
     """The page's own time, with nothing of the command's beside it: `cellctl run … --view`
     started and idle in its wait for a first page (--view-wait 60), then, 3 s later, the page
     opened in a browser that has shown another site's WebGL page. Its E-STOP and its arm by the
-    page's clock after navigation, and how long creating its WebGL contexts took."""
-    rows = []
+    page's clock after navigation, and how long creating its WebGL contexts took; in each of the
+    browser's `renderings` in turn, run by run."""
+    rows: dict[str, list[list[float]]] = {rendering: [] for rendering in renderings}
     for _ in range(runs):
-        with browser.chromium() as driver:
-            _show_another_webgl_page(driver)
-            rows.append(_page_alone_once(driver))
+        for rendering, done in rows.items():
+            with browser.chromium(rendering) as driver:
+                _show_another_webgl_page(driver)
+                done.append(_page_alone_once(driver))
+            print(
+                f"{rendering:<18} after navigation: E-STOP {done[-1][0]:.2f} s, arm "
+                f"{done[-1][1]:.2f} s; the slowest WebGL context took {done[-1][2]:.2f} s"
+            )
+    for rendering, done in rows.items():
+        medians = np.median(np.array(done), axis=0)
         print(
-            f"after navigation: E-STOP {rows[-1][0]:.2f} s, arm {rows[-1][1]:.2f} s; "
-            f"the slowest WebGL context took {rows[-1][2]:.2f} s"
+            f"the page alone, {rendering}, {runs} runs, medians: E-STOP {medians[0]:.2f} s, arm "
+            f"{medians[1]:.2f} s after navigation; its WebGL context {medians[2]:.2f} s"
         )
-    medians = np.median(np.array(rows), axis=0)
-    print(
-        f"the page alone, {runs} runs, medians: E-STOP {medians[0]:.2f} s, arm {medians[1]:.2f} s"
-        f" after navigation; its WebGL context {medians[2]:.2f} s"
-    )
 
 
 def _page_alone_once(driver: Any) -> list[float]:
@@ -468,14 +495,21 @@ def main() -> int:
     parser.add_argument(
         "--triangles", type=int, nargs="+", default=[0, 20_000, 100_000], help="meshes: per link"
     )
+    parser.add_argument(
+        "--rendering",
+        nargs="+",
+        choices=tuple(browser.RENDERING),
+        default=["software"],
+        help="ready, page, jitter: the browser's rendering, each in turn",
+    )
     parser.add_argument("--screenshot", type=Path, default=None)
     args = parser.parse_args()
     if args.what == "jitter":
-        jitter(args.seconds, args.rounds)
+        jitter(args.seconds, args.rounds, args.rendering)
     elif args.what == "ready":
-        page_ready(args.runs, args.view_wait)
+        page_ready(args.runs, args.view_wait, args.rendering)
     elif args.what == "page":
-        page_alone(args.runs)
+        page_alone(args.runs, args.rendering)
     elif args.what == "meshes":
         mesh_cost(args.runs, args.triangles)
     elif args.what == "screenshot":

@@ -2,6 +2,18 @@
 Debian's chromium-driver (the two come from the same package version, so they always match,
 and nothing is downloaded). WebGL runs on SwiftShader, the software renderer.
 
+Chromium can run without a GPU in two ways (its docs/gpu/swiftshader.md), and the browser
+starts in either (RENDERING):
+
+- "software" (the default): all software, SwiftShader for WebGL alone: chrome://gpu says
+  "Software only" for compositing, rasterisation and WebGL. This is what a browser on a
+  machine without a GPU does.
+- "swiftshader-as-gpu": SwiftShader as the GPU's driver, so that Chromium runs its GPU paths
+  on it, as its own test bots do: chrome://gpu says "Hardware accelerated" for all three. The
+  page's text and panels are then rasterised in software GL in the GPU process, and creating
+  the page's WebGL context waits behind that (the viewer's: 0.51 s against 0.02 s, this
+  machine). No user's browser runs so; these tests did until this mode had a name.
+
 The pixel checks read the 3-D canvas only (the side panel's red e-stop would look like the
 arm's orange to a loose colour test)."""
 
@@ -40,8 +52,15 @@ def require_browser() -> None:
         )
 
 
+RENDERING = {
+    "software": ("--use-gl=angle", "--use-angle=swiftshader-webgl"),
+    "swiftshader-as-gpu": ("--use-gl=angle", "--use-angle=swiftshader"),
+}
+
+
 @contextmanager
-def chromium() -> Iterator[WebDriver]:
+def chromium(rendering: str = "software") -> Iterator[WebDriver]:
+    """A headless chromium rendering as RENDERING[`rendering`] says (see the module's text)."""
     require_browser()
     options = webdriver.ChromeOptions()
     options.binary_location = str(CHROMIUM)
@@ -50,8 +69,8 @@ def chromium() -> Iterator[WebDriver]:
         "--no-sandbox",  # CI runs as root
         "--disable-dev-shm-usage",
         f"--window-size={WINDOW[0]},{WINDOW[1]}",
-        "--enable-unsafe-swiftshader",  # WebGL without a GPU
-        "--use-angle=swiftshader",
+        "--enable-unsafe-swiftshader",  # WebGL on SwiftShader is refused without it
+        *RENDERING[rendering],
         "--hide-scrollbars",
     ):
         options.add_argument(argument)
@@ -206,8 +225,8 @@ class PageClock:
     `close` removes it.
 
     The arm is looked for only once the button is marked. Reading the 3-D canvas back makes the
-    page's thread wait for the GPU process to finish drawing: in software WebGL, 0.1–0.5 s a
-    read while the page is starting. Before the button those waits slowed the very page being
+    page's thread wait for the GPU process to finish drawing: in "swiftshader-as-gpu", 0.1–0.5 s
+    a read while the page is starting. Before the button those waits slowed the very page being
     timed, by several tenths of a second. An arm drawn before the button is therefore marked
     just after the button's frame, as the page is not ready before both are shown."""
 
