@@ -1,6 +1,7 @@
 """What the viewer costs and how fast it is: the figures of docs/viewer.md.
 
     python tests/view/bench_viewer.py jitter [--seconds 15] [--rendering ...]  # ± a browser
+    python tests/view/bench_viewer.py paired [--seconds 120] [--slice 3]  # the same, interleaved
     python tests/view/bench_viewer.py cell
     python tests/view/bench_viewer.py ready [--runs 5] [--view-wait 3 0] [--rendering ...]
     python tests/view/bench_viewer.py page [--runs 5] [--rendering ...]
@@ -12,6 +13,14 @@ servo probe in another — the 1 kHz loop of `cellctl bench bus` (`ArmLoop.tick`
 its period error measured) — runs `--seconds` in each of three conditions: no viewer; the
 viewer attached (its own process, as `cellctl view` runs); the viewer with a headless chromium
 showing the page. It prints p50/p99/max of |period error| and the p99 ratios.
+
+`paired`: the same probe, viewer and browser, measured in slices of `--slice` seconds taking
+turns within one run of the probe: the viewer's process and the browser's running; the
+browser's frozen (SIGSTOP: no CPU, nothing drawn); both frozen. The machine's own disturbances,
+which last a fraction of a second and decide a 15 s round's p99 in any condition, then fall
+on all conditions alike. It prints p50/p99/max of |period error| in each condition, the p99
+ratios, and how far each moves when the slices are drawn again with replacement (a bootstrap
+over slices): a p99 near 1 % of disturbed periods swings between ~0 and tens of µs.
 
 `cell`: the real cell (`cellctl run cells/fixtureless.toml --headless`, its own processes),
 with the viewer attached and a headless chromium: the page's ready time (from the viewer's
@@ -38,6 +47,7 @@ until it had a name).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import subprocess
 import sys
@@ -177,6 +187,129 @@ def jitter(seconds: float, rounds: int, renderings: list[str]) -> None:
             f"median of the rounds' {median[name] / max(median[NONE], 1.0):.2f}"
         )
     print(f"scene updates per second (whole run, last 5 s) per round: {'; '.join(rates)}")
+
+
+PAIRED_PROBE = """
+import json, sys
+from cellctl.bench.bus import servo_period_starts
+from cellctl.robots import load_arm
+from cellctl.devices.runner import PRIORITY, loop_priority
+loop_priority("servo probe", PRIORITY)
+arm = load_arm("crs-a255")
+print("start", flush=True)
+print(json.dumps(servo_period_starts(arm, float(sys.argv[1])).tolist()))
+"""
+RUNNING, BROWSER_FROZEN, FROZEN = "viewer + browser", "viewer, browser frozen", "both frozen"
+
+
+def _descendants(pid: int) -> list[int]:
+    """`pid` and every process below it, from /proc."""
+    children: dict[int, list[int]] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue  # it ended meanwhile
+        children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    found, todo = [], [pid]
+    while todo:
+        found.append(todo.pop())
+        todo += children.get(found[-1], [])
+    return found
+
+
+def jitter_paired(seconds: float, slice_s: float, rendering: str) -> None:
+    """One probe run of `seconds`; the viewer and a browser showing its page alternately
+    running and frozen, `slice_s` each; each period counted in the slice it ended in."""
+    import os
+    import signal
+
+    bus_port = free_port_block(1)
+    cell, _ = _started([FAKE, str(bus_port), str(ROOT)])
+    viewer, url = _started([VIEWER, str(bus_port), str(free_port_block(1)), str(ROOT)])
+    slices: list[tuple[float, str]] = []  # (start [s, perf_counter], condition)
+    try:
+        with browser.chromium(rendering) as driver:
+            driver.get(url.replace("localhost", "127.0.0.1"))
+            browser.wait_for(lambda: browser.arm_pixels(driver) > 1000, 60, "the arm")
+            browser_pids = _descendants(driver.service.process.pid)
+            frozen = {
+                RUNNING: [],
+                BROWSER_FROZEN: browser_pids,
+                FROZEN: [viewer.pid, *browser_pids],
+            }
+            probe = subprocess.Popen(
+                [sys.executable, "-c", PAIRED_PROBE, str(seconds)],
+                stdout=subprocess.PIPE,
+                text=True,
+            )
+            assert probe.stdout is not None
+            probe.stdout.readline()  # "start"
+            began = time.perf_counter()
+            try:
+                for k in range(int(seconds / slice_s) + 1):
+                    condition = (RUNNING, BROWSER_FROZEN, FROZEN)[k % 3]
+                    for pid in frozen[FROZEN]:
+                        with contextlib.suppress(ProcessLookupError):
+                            stop = pid in frozen[condition]
+                            os.kill(pid, signal.SIGSTOP if stop else signal.SIGCONT)
+                    slices.append((time.perf_counter(), condition))
+                    time.sleep(max(0.0, began + (k + 1) * slice_s - time.perf_counter()))
+                    if probe.poll() is not None:
+                        break
+                out, _ = probe.communicate(timeout=seconds + 30)
+            finally:
+                for pid in frozen[FROZEN]:
+                    with contextlib.suppress(ProcessLookupError):
+                        os.kill(pid, signal.SIGCONT)
+            alive = browser.arm_pixels(driver) > 1000
+        rate = _finish(viewer).splitlines()[0]
+    finally:
+        if viewer.poll() is None:
+            viewer.kill()
+        _finish(cell)
+    starts = np.asarray(json.loads(out.strip().splitlines()[-1]))
+    errors = np.abs(np.diff(starts) - 1e-3) * 1e6
+    which = np.searchsorted([t for t, _ in slices], starts[1:], side="right") - 1
+    print(
+        f"{len(slices)} slices of {slice_s:g} s, browser rendering {rendering}; the page "
+        f"{'still' if alive else 'no longer'} showed the arm after; viewer updates per second "
+        f"(whole run, last 5 s): {rate}"
+    )
+    rng = np.random.default_rng(0)
+    by_slice = {
+        condition: [errors[which == i] for i, (_, c) in enumerate(slices) if c == condition]
+        for condition in (RUNNING, BROWSER_FROZEN, FROZEN)
+    }
+    by_slice = {c: [e for e in chunks if len(e)] for c, chunks in by_slice.items()}
+
+    def resampled_p99(chunks: list[np.ndarray]) -> np.ndarray:
+        """p99 of the condition's periods, its slices drawn again with replacement, 400 times."""
+        picks = rng.integers(0, len(chunks), size=(400, len(chunks)))
+        return np.array([np.percentile(np.concatenate([chunks[i] for i in p]), 99) for p in picks])
+
+    resampled = {c: resampled_p99(chunks) for c, chunks in by_slice.items()}
+    for condition, chunks in by_slice.items():
+        e = np.concatenate(chunks)
+        low, high = np.percentile(resampled[condition], [5, 95])
+        print(
+            f"{condition:24s} |period error| p50 {np.percentile(e, 50):4.1f} µs  p99 "
+            f"{np.percentile(e, 99):6.1f} µs (90 % of resamples {low:.1f}–{high:.1f})  max "
+            f"{e.max():7.1f} µs  ({len(chunks)} slices, {len(e)} periods; over 20 / 50 / 200 µs: "
+            f"{np.mean(e > 20) * 100:.2f} / {np.mean(e > 50) * 100:.2f} / "
+            f"{np.mean(e > 200) * 100:.2f} %)"
+        )
+    base = np.concatenate(by_slice[FROZEN])
+    for condition in (RUNNING, BROWSER_FROZEN):
+        ratio = np.percentile(np.concatenate(by_slice[condition]), 99) / max(
+            np.percentile(base, 99), 1.0
+        )
+        spread = resampled[condition] / np.maximum(resampled[FROZEN], 1.0)
+        low, high = np.percentile(spread, [5, 95])
+        print(
+            f"p99 ratio, {condition} / {FROZEN}: {ratio:.2f} (90 % of resamples {low:.2f}–"
+            f"{high:.2f}; a p99 under 1 µs counted as 1 µs)"
+        )
 
 
 def cell_run(screenshot: Path | None) -> None:
@@ -484,10 +617,13 @@ def screenshot(recording: Path, out: Path, seconds_drawn: float = 7.0) -> None:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("what", choices=("jitter", "cell", "ready", "page", "meshes", "screenshot"))
+    parser.add_argument(
+        "what", choices=("jitter", "paired", "cell", "ready", "page", "meshes", "screenshot")
+    )
     parser.add_argument("recording", type=Path, nargs="?", help="screenshot: the MCAP file")
     parser.add_argument("--seconds", type=float, default=8.0, help="[s] per condition and round")
     parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--slice", type=float, default=3.0, help="paired: [s] per slice")
     parser.add_argument("--runs", type=int, default=5, help="ready, page: runs of the cell")
     parser.add_argument(
         "--view-wait", type=float, nargs="+", default=[3.0], help="ready: [s] each, in turn"
@@ -506,6 +642,8 @@ def main() -> int:
     args = parser.parse_args()
     if args.what == "jitter":
         jitter(args.seconds, args.rounds, args.rendering)
+    elif args.what == "paired":
+        jitter_paired(args.seconds, args.slice, args.rendering[0])
     elif args.what == "ready":
         page_ready(args.runs, args.view_wait, args.rendering)
     elif args.what == "page":

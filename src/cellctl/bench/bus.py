@@ -144,6 +144,12 @@ class _HoldPoint:
 
 def _servo_jitter(arm: Arm, seconds: float) -> list[float]:
     """Period errors [s] of a 1 kHz loop running ArmLoop.tick each period."""
+    errors = np.diff(servo_period_starts(arm, seconds)) - 1.0 / SERVO_RATE
+    return [float(e) for e in errors]
+
+
+def servo_period_starts(arm: Arm, seconds: float) -> Array:
+    """When each period of a 1 kHz loop running ArmLoop.tick began [s, time.perf_counter]."""
     from cellctl.control.arm_loop import ArmLoop, ArmLoopConfig
 
     q0 = arm.ik(pitch_roll_target(X_BS[:3, 3] + [RADIUS, 0.0, 0.0], 0.0, 0.0))[0]
@@ -162,8 +168,7 @@ def _servo_jitter(arm: Arm, seconds: float) -> list[float]:
             pass
         starts[k] = clock()
         loop.tick(q0)
-    errors = np.diff(starts) - period
-    return [float(e) for e in errors]
+    return starts
 
 
 def robot_main(port: int, servo_seconds: float, pong_bytes: int) -> int:
