@@ -12,7 +12,8 @@ starts in either (RENDERING):
   on it, as its own test bots do: chrome://gpu says "Hardware accelerated" for all three. The
   page's text and panels are then rasterised in software GL in the GPU process, and creating
   the page's WebGL context waits behind that (the viewer's: 0.51 s against 0.02 s, this
-  machine). No user's browser runs so; these tests did until this mode had a name.
+  machine). Chromium runs so only when its command line asks; these tests did until this mode
+  had a name.
 
 The pixel checks read the 3-D canvas only (the side panel's red e-stop would look like the
 arm's orange to a loose colour test)."""

@@ -71,8 +71,17 @@ class CellScene:
         scene.configure_default_lights(cast_shadow=False)
         # No environment map either: prefiltering its HDR image was most of the first frame's
         # time in a browser without a GPU (7 s → 1.4 s from the page's load to the arm drawn,
-        # headless chromium on SwiftShader); the default lights alone light the solids.
+        # headless chromium on SwiftShader).
         scene.configure_environment_map(None)
+        # In its place, for a light's price (no shader more; the page's arm came as soon):
+        # light from the whole sky, so that the faces the default lights miss are not black.
+        scene.add_light_hemisphere(
+            "/sky",
+            sky_color=(255, 255, 255),
+            ground_color=(120, 120, 120),
+            intensity=2.0,
+            position=(0, 0, 1),
+        )
         scene.add_grid("/floor", width=1.2, height=1.2, cell_size=0.1, position=(0.2, 0.0, 0.0))
         scene.add_frame("/B", axes_length=0.1, axes_radius=0.003)
         if X_BW is not None:
