@@ -1,7 +1,7 @@
 """What the viewer costs and how fast it is: the figures of docs/viewer.md.
 
     python tests/view/bench_viewer.py jitter [--seconds 15] [--rendering ...]  # ± a browser
-    python tests/view/bench_viewer.py paired [--seconds 120] [--slice 3]  # the same, interleaved
+    python tests/view/bench_viewer.py paired --seconds 900 [--slice 2]  # the same, interleaved
     python tests/view/bench_viewer.py cell
     python tests/view/bench_viewer.py ready [--runs 5] [--view-wait 3 0] [--rendering ...]
     python tests/view/bench_viewer.py page [--runs 5] [--rendering ...]
@@ -219,8 +219,9 @@ def _descendants(pid: int) -> list[int]:
 
 
 def jitter_paired(seconds: float, slice_s: float, rendering: str) -> None:
-    """One probe run of `seconds`; the viewer and a browser showing its page alternately
-    running and frozen, `slice_s` each; each period counted in the slice it ended in."""
+    """One probe run of `seconds`, in slices of `slice_s` taking turns: the viewer and a browser
+    showing its page running, the browser frozen, both frozen; each period counted in the
+    slice it ended in."""
     import os
     import signal
 
@@ -621,9 +622,11 @@ def main() -> int:
         "what", choices=("jitter", "paired", "cell", "ready", "page", "meshes", "screenshot")
     )
     parser.add_argument("recording", type=Path, nargs="?", help="screenshot: the MCAP file")
-    parser.add_argument("--seconds", type=float, default=8.0, help="[s] per condition and round")
+    parser.add_argument(
+        "--seconds", type=float, default=8.0, help="[s] jitter: per condition, round; paired: all"
+    )
     parser.add_argument("--rounds", type=int, default=3)
-    parser.add_argument("--slice", type=float, default=3.0, help="paired: [s] per slice")
+    parser.add_argument("--slice", type=float, default=2.0, help="paired: [s] per slice")
     parser.add_argument("--runs", type=int, default=5, help="ready, page: runs of the cell")
     parser.add_argument(
         "--view-wait", type=float, nargs="+", default=[3.0], help="ready: [s] each, in turn"
