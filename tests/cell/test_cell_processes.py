@@ -121,23 +121,38 @@ def test_a_killed_plotter_stops_the_robot(cell: CellFile, tmp_path: Path) -> Non
 def test_an_estop_message_stops_the_robot_and_a_malformed_one_is_rejected(
     cell: CellFile, tmp_path: Path
 ) -> None:
-    sent: dict[str, bool] = {}
+    # A second run only when the first stopped for another reason before its e-stop went out:
+    # this machine's host can stall a device past the tracker watchdog's 25 ms (a full-suite
+    # fresh-check saw 25.2 ms, the stop 10 ms before the e-stop was due), and the robot then
+    # stops, rightly, without the e-stop being tested.
+    for attempt in range(2):
+        sent: dict[str, float] = {}
+        report = run(cell, tmp_path / f"run{attempt}", faults=_garbage_then_estop(sent))
+        first = report["stops"][0] if report["stops"] else None
+        if first is None or ("estop" in sent and sent["estop"] <= first["began"]):
+            break
+        print(f"run {attempt}: {first['reason']!r} before the e-stop went out; run again")
+    assert report["ended_by"] == "safety stop: e-stop: test pressed the e-stop"
+    assert report["rejected_messages"] >= 1  # the recorder refused it too, and kept going
+    (stop,) = report["stops"]
+    assert stop["at_rest_after_s"] < REST_BUDGET_S
+
+
+def _garbage_then_estop(sent: dict[str, float]) -> Any:
+    """A fault injector: a malformed tracker sample 0.5 s into the drawing, an e-stop at 1.5 s;
+    `sent` records when each went out (the bus clock)."""
 
     def inject(control: PhaseControl) -> None:
         if "garbage" not in sent and drawing_for(0.5)(control):
             garbage = control.bus.publisher(key(control.cell, "tracker", POSE), STREAM_KINDS[POSE])
             garbage.put_raw(b'{"stamp": 1.0, "position": [0, 0], "quaternion": "no"}')
-            sent["garbage"] = True
+            sent["garbage"] = clock.now()
         elif "estop" not in sent and drawing_for(1.5)(control):
             estop = control.bus.publisher(key(control.cell, "test", ESTOP), EStop)
+            sent["estop"] = clock.now()
             estop.put(EStop(stamp=1.0, reason="test pressed the e-stop"))
-            sent["estop"] = True
 
-    report = run(cell, tmp_path, faults=inject)
-    assert report["ended_by"] == "safety stop: e-stop: test pressed the e-stop"
-    assert report["rejected_messages"] >= 1  # the recorder refused it too, and kept going
-    (stop,) = report["stops"]
-    assert stop["at_rest_after_s"] < REST_BUDGET_S
+    return inject
 
 
 def test_an_out_of_reach_task_is_refused_before_any_motion(tmp_path: Path) -> None:
