@@ -28,6 +28,11 @@ def rot_z(angle: float) -> Array:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def rotation_from_rpy(roll: float, pitch: float, yaw: float) -> Array:
+    """R = Rz(yaw)·Ry(pitch)·Rx(roll) [rad], (3, 3): the roll-pitch-yaw of every file here."""
+    return rot_z(yaw) @ rot_y(pitch) @ rot_x(roll)
+
+
 def transform(rotation: ArrayLike, translation: ArrayLike) -> Array:
     """The homogeneous transform (4, 4) of a rotation (3, 3) and a translation (3,) [m]."""
     X = np.eye(4)

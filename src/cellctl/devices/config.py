@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from cellctl.errors import ConfigError
-from cellctl.geometry import Array, rot_x, rot_y, rot_z, transform
+from cellctl.geometry import Array, rotation_from_rpy, transform
 
 _FRAME_KEYS = {"xyz", "xyz_mm", "rpy", "rpy_deg"}
 
@@ -77,7 +77,7 @@ def frame_from_mapping(value: object, where: str) -> Array:
         if "rpy_deg" in value
         else _vector3(value.get("rpy", [0, 0, 0]), f"{where}.rpy", 1.0)
     )
-    return transform(rot_z(rpy[2]) @ rot_y(rpy[1]) @ rot_x(rpy[0]), xyz)
+    return transform(rotation_from_rpy(*rpy), xyz)
 
 
 def frame_to_list(X: Array) -> list[list[float]]:

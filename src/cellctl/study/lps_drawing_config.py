@@ -32,7 +32,7 @@ from cellctl.control.arm_loop import ArmLoopConfig
 from cellctl.control.sensor_hybrid import HybridServoSpec
 from cellctl.control.sensor_servo import DlsSpec
 from cellctl.errors import ConfigError
-from cellctl.geometry import Array, rot_x, rot_y, rot_z, transform
+from cellctl.geometry import Array, rotation_from_rpy, transform
 from cellctl.planning.palette_motion import PaletteMotion
 from cellctl.sensors.contact import ContactSpec
 from cellctl.sensors.force import ForceSensorSpec
@@ -129,8 +129,8 @@ class _Table:
         sub.name = f"{self.name}.{key}"
         sub.only(("xyz_mm", "rpy_deg"))
         xyz = sub.numbers("xyz_mm", (0.0, 0.0, 0.0), 1e-3)
-        r, p, y = sub.numbers("rpy_deg", (0.0, 0.0, 0.0), math.pi / 180.0)
-        return transform(rot_z(y) @ rot_y(p) @ rot_x(r), xyz)
+        rpy = sub.numbers("rpy_deg", (0.0, 0.0, 0.0), math.pi / 180.0)
+        return transform(rotation_from_rpy(*rpy), xyz)
 
 
 def _dataclass_keys(cls: type) -> list[str]:

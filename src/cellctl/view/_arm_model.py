@@ -16,7 +16,7 @@ from typing import Literal, NamedTuple
 
 import numpy as np
 
-from cellctl.geometry import Array, quaternion_from_rotation, rot_x, rot_y, rot_z
+from cellctl.geometry import Array, quaternion_from_rotation, rotation_from_rpy
 from cellctl.kinematics import ArmDescription, Visual, dh_transform
 
 LINK_RADIUS_PER_REACH = 0.05  # [-] a link's radius as a share of the reach a2 + a3
@@ -99,8 +99,7 @@ def arm_meshes(description: ArmDescription) -> list[MeshPart]:
     parts = []
     for frame, role, visual in visuals:
         if visual is not None:
-            roll, pitch, yaw = visual.rpy
-            R = rot_z(yaw) @ rot_y(pitch) @ rot_x(roll)
+            R = rotation_from_rpy(*visual.rpy)
             parts.append(
                 MeshPart(frame, role, visual.mesh, visual.scale, visual.xyz, wxyz(R), visual.color)
             )
