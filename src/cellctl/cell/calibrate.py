@@ -47,7 +47,7 @@ def calibrate_cell(
             f"{cell.path} [tracker].sensor = {tracker.sensor!r}: only the simulated Fastrak can "
             "be calibrated for now (a real one needs the robot's driver to move the receiver)"
         )
-    arm = load_arm(str(cell.tables["robot"].get("robot", "crs-a255")))
+    arm = load_arm(cell.robot)
     calibration, report = calibrate_simulated_cell(
         arm, tracker_spec(tracker), cell.X_BS, cell.X_BW, method=method, progress=progress
     )

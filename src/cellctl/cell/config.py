@@ -93,6 +93,11 @@ class ArmCell:
     tables: Mapping[str, Mapping[str, Any]] = field(repr=False)
 
     @property
+    def robot(self) -> str:
+        """The robot: a name under robots/, or a robot file's absolute path (`_robot_file`)."""
+        return str(self.tables["robot"]["robot"])
+
+    @property
     def motion(self) -> PaletteMotion:
         return motion_from_mapping(self.tables["plotter"].get("motion", {}), "plotter.motion")
 
@@ -170,6 +175,10 @@ class CellFile:
         return self.require_arm().tables
 
     @property
+    def robot(self) -> str:
+        return self.require_arm().robot
+
+    @property
     def motion(self) -> PaletteMotion:
         return self.require_arm().motion
 
@@ -218,7 +227,7 @@ def _robot_file(robot: dict[str, Any], path: Path) -> dict[str, Any]:
     a bad one is refused naming this field before any process starts, and every process gets
     the absolute path, whatever its working directory."""
     where = f"{path} [robot].robot"
-    name = robot.get("robot", "crs-a255")
+    name = robot.get("robot", RobotDeviceConfig.robot)
     if not isinstance(name, str) or not name:
         raise ConfigError(f"{where}: expected a robot name or a robot file, got {name!r}")
     if name.endswith(".toml"):

@@ -234,7 +234,7 @@ def run_phase(
     trace = TipTrace.empty()
     if cell.arm is not None:
         record = read_run(recording, cell.name)
-        trace = tip_trace(load_arm(_robot_name(cell)), record, cell.X_BW)
+        trace = tip_trace(load_arm(cell.robot), record, cell.X_BW)
         result = figures(record, trace, recording)
     else:
         result["recording"] = str(recording)
@@ -253,10 +253,6 @@ def _wait_up(kind: str, process: DeviceProcess, devices: DeviceWatcher) -> None:
             f"device {kind} exited with code {process.process.returncode} "
             f"before coming up:\n{process.log_tail()}"
         )
-
-
-def _robot_name(cell: CellFile) -> str:
-    return str(cell.tables["robot"].get("robot", "crs-a255"))
 
 
 def _supervise(

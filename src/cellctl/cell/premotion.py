@@ -20,7 +20,7 @@ def check_path(cell: CellFile, path: TimedPath, motion: PaletteMotion | None = N
     """Refuse a task that would leave the reachable space under any palette pose of the
     plotter's program (the cell's, or `motion`); UnreachableError names the point and the
     reason."""
-    arm = load_arm(str(cell.tables["robot"].get("robot", "crs-a255")))
+    arm = load_arm(cell.robot)
     span = max(path.duration + 15.0, 60.0)  # the approach and a margin: the palette keeps moving
     program = motion if motion is not None else cell.motion
     check_task(arm, path, palette_poses(cell.X_BW, program, span, CHECK_POSES))

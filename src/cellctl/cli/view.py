@@ -58,7 +58,7 @@ def scene_of(cell: CellFile, task: Path | None = None) -> dict[str, Any]:
     if cell.arm is None:
         return {"draw_arm": False}
     return {
-        "robot": str(cell.tables["robot"].get("robot", "crs-a255")),
+        "robot": cell.robot,
         "X_BW": cell.X_BW,
         "X_BS": cell.X_BS,
         "task": task if task is not None else cell.task,
