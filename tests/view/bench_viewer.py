@@ -68,15 +68,16 @@ from cellctl.view import start_viewer  # noqa: E402
 from cellctl.view._panels import ESTOP_LABEL  # noqa: E402
 
 NOTICE_CLOSE = ".mantine-Notification-root button"
+# The servo probe: when each period of a 1 kHz loop began, after a line "start" once it runs.
 PROBE = """
-import json, os, sys
-import numpy as np
-from cellctl.bench.bus import _servo_jitter
+import json, sys
+from cellctl.bench.bus import servo_period_starts
 from cellctl.robots import load_arm
 from cellctl.devices.runner import PRIORITY, loop_priority
 loop_priority("servo probe", PRIORITY)  # as a device's loop runs
-errors = np.abs(_servo_jitter(load_arm("crs-a255"), float(sys.argv[1]))) * 1e6
-print(json.dumps(errors.round(1).tolist()))
+arm = load_arm("crs-a255")
+print("start", flush=True)
+print(json.dumps(servo_period_starts(arm, float(sys.argv[1])).tolist()))
 """
 FAKE = """
 import sys, time
@@ -108,8 +109,13 @@ def _probe(seconds: float) -> list[float]:
     out = subprocess.run(
         [sys.executable, "-c", PROBE, str(seconds)], capture_output=True, text=True, check=True
     )
-    errors: list[float] = json.loads(out.stdout.strip().splitlines()[-1])
-    return errors
+    return [float(e) for e in _period_errors_us(out.stdout)]
+
+
+def _period_errors_us(probe_output: str) -> np.ndarray:
+    """|period error| [µs] of each period, from the probe's printed period starts."""
+    starts = np.asarray(json.loads(probe_output.strip().splitlines()[-1]))
+    return np.abs(np.diff(starts) - 1e-3) * 1e6
 
 
 def _started(args: list[str]) -> tuple[subprocess.Popen[str], str]:
@@ -129,6 +135,12 @@ def _finish(process: subprocess.Popen[str]) -> str:
 
 
 NONE, VIEWER_ONLY = "no viewer", "viewer, no browser"
+
+
+def _show_viewer(driver: Any, url: str) -> None:
+    """The viewer's page opened, once it shows the arm."""
+    driver.get(url.replace("localhost", "127.0.0.1"))
+    browser.wait_for(lambda: browser.arm_pixels(driver) > browser.ARM_PIXELS, 60, "the arm")
 
 
 def _with_browser(rendering: str) -> str:
@@ -161,8 +173,7 @@ def jitter(seconds: float, rounds: int, renderings: list[str]) -> None:
                 measure(VIEWER_ONLY)
                 for rendering in renderings:
                     with browser.chromium(rendering) as driver:
-                        driver.get(url.replace("localhost", "127.0.0.1"))
-                        browser.wait_for(lambda: browser.arm_pixels(driver) > 1000, 60, "the arm")
+                        _show_viewer(driver, url)
                         measure(_with_browser(rendering))
                 rates.append(_finish(viewer).splitlines()[0])
             finally:
@@ -189,16 +200,6 @@ def jitter(seconds: float, rounds: int, renderings: list[str]) -> None:
     print(f"scene updates per second (whole run, last 5 s) per round: {'; '.join(rates)}")
 
 
-PAIRED_PROBE = """
-import json, sys
-from cellctl.bench.bus import servo_period_starts
-from cellctl.robots import load_arm
-from cellctl.devices.runner import PRIORITY, loop_priority
-loop_priority("servo probe", PRIORITY)
-arm = load_arm("crs-a255")
-print("start", flush=True)
-print(json.dumps(servo_period_starts(arm, float(sys.argv[1])).tolist()))
-"""
 RUNNING, BROWSER_FROZEN, FROZEN = "viewer + browser", "viewer, browser frozen", "both frozen"
 
 
@@ -231,8 +232,7 @@ def jitter_paired(seconds: float, slice_s: float, rendering: str) -> None:
     slices: list[tuple[float, str]] = []  # (start [s, perf_counter], condition)
     try:
         with browser.chromium(rendering) as driver:
-            driver.get(url.replace("localhost", "127.0.0.1"))
-            browser.wait_for(lambda: browser.arm_pixels(driver) > 1000, 60, "the arm")
+            _show_viewer(driver, url)
             browser_pids = _descendants(driver.service.process.pid)
             frozen = {
                 RUNNING: [],
@@ -240,7 +240,7 @@ def jitter_paired(seconds: float, slice_s: float, rendering: str) -> None:
                 FROZEN: [viewer.pid, *browser_pids],
             }
             probe = subprocess.Popen(
-                [sys.executable, "-c", PAIRED_PROBE, str(seconds)],
+                [sys.executable, "-c", PROBE, str(seconds)],
                 stdout=subprocess.PIPE,
                 text=True,
             )
@@ -263,14 +263,14 @@ def jitter_paired(seconds: float, slice_s: float, rendering: str) -> None:
                 for pid in frozen[FROZEN]:
                     with contextlib.suppress(ProcessLookupError):
                         os.kill(pid, signal.SIGCONT)
-            alive = browser.arm_pixels(driver) > 1000
+            alive = browser.arm_pixels(driver) > browser.ARM_PIXELS
         rate = _finish(viewer).splitlines()[0]
     finally:
         if viewer.poll() is None:
             viewer.kill()
         _finish(cell)
     starts = np.asarray(json.loads(out.strip().splitlines()[-1]))
-    errors = np.abs(np.diff(starts) - 1e-3) * 1e6
+    errors = _period_errors_us(out)
     which = np.searchsorted([t for t, _ in slices], starts[1:], side="right") - 1
     print(
         f"{len(slices)} slices of {slice_s:g} s, browser rendering {rendering}; the page "
