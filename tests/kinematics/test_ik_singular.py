@@ -375,5 +375,23 @@ def test_configurations_at_the_joint_limits(arm):
     assert count > 150
 
 
+@pytest.mark.parametrize("theta3", [1.192092896e-07, 1e-7, 5e-8])
+@pytest.mark.parametrize("limit", ["upper", "lower"])
+def test_a_barely_bent_arm_with_the_shoulder_on_its_limit(arm, theta3, limit):
+    """θ2 on a limit, θ3 inside the stretch band (hypothesis found θ2 = 0, θ3 = 1.19e-7): the
+    straight arm the band snaps to needs θ2 past the limit by ≈ θ3/2, so the IK falls back on the
+    bend the target was computed with, and both paths find the generating configuration."""
+    q = np.zeros(5)
+    q[1] = arm.upper[1] if limit == "upper" else arm.lower[1]
+    q[2] = theta3 if limit == "upper" else -theta3  # bending towards the inside of the limit
+    X = arm.fk(q)
+    sols, valid = arm.ik_batch(X[None])
+    for Q in (arm.solve_ik(X).q, sols[0][valid[0]]):
+        assert np.all(arm.lower <= Q) and np.all(arm.upper >= Q), Q
+        dp, dr = pose_errors(arm.fk(Q), np.broadcast_to(X, (len(Q), 4, 4)))
+        assert dp <= POS_TOL and dr <= ROT_TOL
+        assert nearest_diff(Q, q) < GEN_TOL + abs(theta3), f"{q.tolist()} not among {Q}"
+
+
 def test_branch_names_are_the_four_documented():
     assert BRANCHES == ("front/elbow+", "front/elbow−", "back/elbow+", "back/elbow−")

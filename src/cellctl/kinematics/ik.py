@@ -155,14 +155,19 @@ def solve_ik(geom: CrsGeometry, X_BT: Array, q_ref: Array | None = None) -> IKSo
                 f"[{abs(a2 - a3):.4f}, {a2 + a3:.4f}] m"
             )
             continue
-        if abs(c3) > 1.0 - STRETCH_TOL:
-            c3, s3 = math.copysign(1.0, c3), 0.0
+        stretched = abs(c3) > 1.0 - STRETCH_TOL
+        s3 = math.sqrt(max(1.0 - c3 * c3, 0.0))
+        if stretched:
+            # One elbow: the straight arm. Next to a limit the straight arm can miss it where
+            # the bend the target was computed with (|θ3| within the band) is inside: the first
+            # of the two bends inside, then.
+            elbows = [(math.copysign(1.0, c3), 0.0)] + ([(c3, s3), (c3, -s3)] if s3 > 0.0 else [])
         else:
-            s3 = math.sqrt(1.0 - c3 * c3)
-        for s3e in (s3, -s3) if s3 > 0.0 else (s3,):
-            t3 = math.atan2(s3e, c3)
+            elbows = [(c3, s3), (c3, -s3)]
+        for c3e, s3e in elbows:
+            t3 = math.atan2(s3e, c3e)
             if dist2 > 1e-24:
-                t2 = math.atan2(w, u) - math.atan2(a3 * s3e, a2 + a3 * c3)
+                t2 = math.atan2(w, u) - math.atan2(a3 * s3e, a2 + a3 * c3e)
             else:
                 t2 = ref[1] if ref is not None else -math.pi / 2
             q = _in_limits((t1, t2, t3, phi - t2 - t3, th5), lo, hi)
@@ -171,6 +176,8 @@ def solve_ik(geom: CrsGeometry, X_BT: Array, q_ref: Array | None = None) -> IKSo
                 limit_misses.append(name)
                 continue
             found.append((q, name))
+            if stretched:
+                break
     if not found:
         if limit_misses:
             raise UnreachableError(
@@ -283,17 +290,42 @@ def _ik_chunk(geom: CrsGeometry, X: Array, sols: Array, valid: Array, residual: 
         c3 = (dist2 - a2 * a2 - a3 * a3) / (2.0 * a2 * a3)
         reachable = (np.abs(c3) <= 1.0 + REACH_TOL) & outside_column & finite
         stretched = np.abs(c3) > 1.0 - STRETCH_TOL
-        c3 = np.where(stretched, np.sign(c3), c3)
-        s3 = np.sqrt(1.0 - c3 * c3)
+        bent = np.sqrt(1.0 - np.minimum(c3 * c3, 1.0))  # unreachable rows: 0, invalid anyway
+        straight = np.where(stretched, np.sign(c3), c3)
+        s3 = np.where(stretched, 0.0, bent)
         for e, sign in enumerate((1.0, -1.0)):
             k = 2 * b + e
-            s3e = sign * s3
-            t3 = np.arctan2(s3e, c3)
-            t2 = np.where(
-                dist2 > 1e-24, np.arctan2(w, u) - np.arctan2(a3 * s3e, a2 + a3 * c3), -math.pi / 2
-            )
             ok = reachable if e == 0 else reachable & ~stretched  # stretched: one elbow only
-            for j, raw in enumerate((t1, t2, t3, phi - t2 - t3, th5)):
-                sols[:, k, j], ok_j = _wrap_batch(raw, geom.lower[j], geom.upper[j])
-                ok = ok & ok_j
-            valid[:, k] = ok
+            joints = (t1, phi, th5, u, w, dist2)
+            valid[:, k] = _elbow_batch(geom, joints, straight, sign * s3, ok=ok, out=sols[:, k])
+            for bend in (1.0, -1.0) if e == 0 else ():  # as solve_ik: the two bends next
+                retry = np.flatnonzero(stretched & ok & np.logical_not(valid[:, k]))
+                if not len(retry):
+                    break
+                again = tuple(np.broadcast_to(a, (n,))[retry] for a in joints)
+                out = sols[retry, k]
+                s3_retry = bend * bent[retry]
+                ok_bent = _elbow_batch(geom, again, c3[retry], s3_retry, ok=ok[retry], out=out)
+                sols[retry, k] = out
+                valid[retry, k] = ok_bent
+
+
+def _elbow_batch(
+    geom: CrsGeometry,
+    joints: tuple[Array, ...],
+    c3: Array,
+    s3: Array,
+    *,
+    ok: NDArray[np.bool_],
+    out: Array,
+) -> NDArray[np.bool_]:
+    """One elbow's joints (N, 5) into `out`, and which rows are within limits (and `ok`);
+    `joints` holds θ1, φ, θ5 and the wrist centre's u, w and u² + w² (N,) of the branch."""
+    t1, phi, th5, u, w, dist2 = joints
+    a2, a3 = geom.a2, geom.a3
+    t3 = np.arctan2(s3, c3)
+    t2 = np.where(dist2 > 1e-24, np.arctan2(w, u) - np.arctan2(a3 * s3, a2 + a3 * c3), -math.pi / 2)
+    for j, raw in enumerate((t1, t2, t3, phi - t2 - t3, th5)):
+        out[:, j], ok_j = _wrap_batch(raw, geom.lower[j], geom.upper[j])
+        ok = ok & ok_j
+    return ok
