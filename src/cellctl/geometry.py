@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -72,10 +73,23 @@ def pitch_roll_target(position: ArrayLike, pitch: float, roll: float) -> Array:
     straight down; positive tilts the approach towards the base); `roll` [rad] is θ5 about the
     approach. The arm plane is the vertical plane through the base axis and `position`.
     """
-    p = np.asarray(position, dtype=float)
-    theta1 = math.atan2(p[1], p[0]) if math.hypot(p[0], p[1]) > 0.0 else 0.0
-    R = rot_z(theta1) @ rot_x(-math.pi / 2) @ rot_z(pitch) @ rot_x(-math.pi / 2) @ rot_z(roll)
-    return transform(R, p)
+    # R = RotZ(θ1)·RotX(−90°)·RotZ(pitch)·RotX(−90°)·RotZ(roll), written out on floats: it is
+    # on every setpoint's path, where five 3×3 numpy products cost 14 µs against 2.
+    x, y, z = np.asarray(position, dtype=float).reshape(3).tolist()
+    rho = math.hypot(x, y)
+    c1, s1 = (x / rho, y / rho) if rho > 0.0 else (1.0, 0.0)
+    cp, sp, cr, sr = math.cos(pitch), math.sin(pitch), math.cos(roll), math.sin(roll)
+    # the rows of RotX(−90°)·RotZ(pitch)·RotX(−90°)·RotZ(roll) (the IK's R_1T)
+    a0, a1, a2 = cp * cr, -cp * sr, -sp
+    b0, b1 = -sr, -cr
+    return np.array(
+        [
+            [c1 * a0 - s1 * b0, c1 * a1 - s1 * b1, c1 * a2, x],
+            [s1 * a0 + c1 * b0, s1 * a1 + c1 * b1, s1 * a2, y],
+            [-sp * cr, sp * sr, -cp, z],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
 
 
 def so3_exp(w: ArrayLike) -> Array:
@@ -128,15 +142,33 @@ def quaternion_from_rotation(R: ArrayLike) -> tuple[float, float, float, float]:
     return (q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm)
 
 
-def rotation_from_quaternion(q: ArrayLike) -> Array:
-    """The rotation matrix of a quaternion (x, y, z, w); normalized first."""
-    x, y, z, w = np.asarray(q, dtype=float) / np.linalg.norm(q)
+def _quaternion_rows(q: Iterable[float]) -> tuple[float, ...]:
+    """The rotation matrix of a quaternion (x, y, z, w), normalized first, row by row."""
+    x, y, z, w = map(float, q)  # a tuple, a list or a (4,) array
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
+    if not norm > 0.0:
+        raise ValueError(f"quaternion {[x, y, z, w]} has no rotation: its norm is {norm}")
+    x, y, z, w = x / norm, y / norm, z / norm, w / norm
+    return (
+        *(1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)),
+        *(2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)),
+        *(2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)),
+    )
+
+
+def rotation_from_quaternion(q: Iterable[float]) -> Array:
+    """The rotation matrix (3, 3) of a quaternion (x, y, z, w); normalized first."""
+    r = _quaternion_rows(q)
+    return np.array([r[0:3], r[3:6], r[6:9]])
+
+
+def transform_from_quaternion(q: Iterable[float], translation: Iterable[float]) -> Array:
+    """The homogeneous transform (4, 4) of a quaternion (x, y, z, w), normalized first, and a
+    translation (3,) [m]. On floats: it turns every tracker sample into X_SR (8 → 3 µs)."""
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = _quaternion_rows(q)
+    px, py, pz = map(float, translation)
     return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
+        [[r00, r01, r02, px], [r10, r11, r12, py], [r20, r21, r22, pz], [0.0, 0.0, 0.0, 1.0]]
     )
 
 

@@ -506,3 +506,21 @@ def test_property_fk_ik_round_trip_on_every_branch(q):
     assert dp <= POS_TOL and dr <= ROT_TOL
     if not on_axis:
         assert nearest_diff(B, q) < gen_tol
+
+
+def test_pitch_roll_target_is_its_product_of_rotations() -> None:
+    """The written-out R against RotZ(θ1)·RotX(−90°)·RotZ(pitch)·RotX(−90°)·RotZ(roll)."""
+    from cellctl.geometry import rot_x, rot_z
+
+    rng = np.random.default_rng(7)
+    for k in range(500):
+        p = rng.uniform(-0.6, 0.6, 3)
+        if k % 10 == 0:
+            p[:2] = 0.0  # on the waist axis: θ1 = 0
+        pitch, roll = rng.uniform(-4.0, 4.0, 2)
+        theta1 = math.atan2(p[1], p[0])
+        R = rot_z(theta1) @ rot_x(-math.pi / 2) @ rot_z(pitch) @ rot_x(-math.pi / 2) @ rot_z(roll)
+        X = pitch_roll_target(p, pitch, roll)
+        np.testing.assert_allclose(X[:3, :3], R, atol=1e-15)
+        np.testing.assert_array_equal(X[:3, 3], p)
+        np.testing.assert_array_equal(X[3], [0.0, 0.0, 0.0, 1.0])

@@ -47,3 +47,17 @@ def test_interpolate_pose_is_geodesic_and_points_in_frames_inverts_each_frame() 
     frames = np.stack([X0, X1])
     expected = [(inverse(X) @ np.r_[q, 1.0])[:3] for X, q in zip(frames, p, strict=True)]
     np.testing.assert_allclose(points_in_frames(p, frames), expected, atol=1e-15)
+
+
+def test_transform_from_quaternion_normalizes_and_refuses_a_zero_quaternion() -> None:
+    from cellctl.geometry import transform, transform_from_quaternion
+
+    for R in random_rotations(10):
+        q = 2.5 * np.array(quaternion_from_rotation(R))  # not unit: normalized first
+        np.testing.assert_allclose(
+            transform_from_quaternion(tuple(q), [0.1, -0.2, 0.3]),
+            transform(R, [0.1, -0.2, 0.3]),
+            atol=1e-14,
+        )
+    with pytest.raises(ValueError, match="has no rotation"):
+        rotation_from_quaternion((0.0, 0.0, 0.0, 0.0))

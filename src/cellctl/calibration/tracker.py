@@ -25,7 +25,7 @@ from cellctl.calibration.collect import CollectionSpec
 from cellctl.calibration.correction import DistortionCorrection, monomials
 from cellctl.calibration.registration import Registration, RegistrationSpec
 from cellctl.errors import ConfigError
-from cellctl.geometry import Array, quaternion_from_rotation, rotation_from_quaternion
+from cellctl.geometry import Array, quaternion_from_rotation, transform_from_quaternion
 
 
 class Residuals(NamedTuple):
@@ -319,9 +319,7 @@ class _Reader:
         norm = float(np.linalg.norm(q))
         if abs(norm - 1.0) > 1e-6:
             raise self.fail(key + ".quaternion_xyzw", f"not a unit quaternion (norm {norm:.6g})")
-        X = np.eye(4)
-        X[:3, :3], X[:3, 3] = rotation_from_quaternion(q), xyz
-        return X
+        return transform_from_quaternion(q, xyz)
 
     def correction(self, value: object) -> DistortionCorrection:
         t = self.table(value, "correction")

@@ -7,8 +7,6 @@ recorder, a viewer or a replay can decode any stream without being told who publ
 
 from __future__ import annotations
 
-import numpy as np
-
 from cellctl.bus.messages import (
     Command,
     EStop,
@@ -24,7 +22,7 @@ from cellctl.bus.messages import (
     TaskPoint,
     TaskSource,
 )
-from cellctl.geometry import Array, quaternion_from_rotation, rotation_from_quaternion
+from cellctl.geometry import Array, quaternion_from_rotation, transform_from_quaternion
 
 POSE = "pose"  # tracker: X_SR measured (S → R)
 PALETTE = "palette"  # plotter: the palette's true pose X_WP (W → P), simulation only
@@ -79,7 +77,4 @@ def pose_message(stamp: float, X: Array, parent: str, child: str) -> PoseSample:
 
 def pose_matrix(message: PoseSample) -> Array:
     """The (4, 4) transform a PoseSample carries."""
-    X = np.eye(4)
-    X[:3, :3] = rotation_from_quaternion(message.quaternion)
-    X[:3, 3] = message.position
-    return X
+    return transform_from_quaternion(message.quaternion, message.position)
