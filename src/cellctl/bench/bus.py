@@ -171,31 +171,56 @@ def servo_period_starts(arm: Arm, seconds: float) -> Array:
     return starts
 
 
+class SampleWork:
+    """What the robot does with each pose sample, in its stages: fold it into the palette
+    estimator (`RobotCore.tracker_sample`), steer the pen to X_BP̂(t)·p_P through `Arm.ik`
+    nearest the last solution (as `JointTargets` does), encode the setpoint."""
+
+    def __init__(self, arm: Arm) -> None:
+        from cellctl.devices.robot_core import RobotCore, default_home
+
+        self.arm = arm
+        self.core = RobotCore(
+            arm, _HoldPoint(), X_BS=X_BS, X_RP=np.eye(4), q_home=default_home(arm)
+        )
+        self._q_last: Array | None = None
+
+    def estimate(self, sample: PoseSample) -> None:
+        from cellctl.devices.streams import pose_matrix
+
+        self.core.tracker_sample(sample.stamp, pose_matrix(sample))
+
+    def solve(self, t: float) -> Array:
+        """The joint setpoint (5,) [rad] at cell time t [s]."""
+        X_BP = self.core.X_BP(t)
+        p_B = X_BP[:3, :3] @ P_P + X_BP[:3, 3]
+        q: Array = self.arm.ik(pitch_roll_target(p_B, 0.0, 0.0), self._q_last)[0]
+        self._q_last = q
+        return q
+
+    @staticmethod
+    def reply(stamp: float, q: Array) -> bytes:
+        return encode(JointState(stamp=stamp, q=tuple(q.tolist())))
+
+
 def robot_main(port: int, servo_seconds: float, pong_bytes: int) -> int:
     """The robot device: an IK setpoint for each pose sample, a raw echo for each ping; on
     'done' on stdin, the servo loop, then one JSON summary line on stdout."""
-    from cellctl.devices.robot_core import RobotCore, default_home
-    from cellctl.devices.streams import pose_matrix
-
     arm = load_arm(ROBOT)
-    core = RobotCore(arm, _HoldPoint(), X_BS=X_BS, X_RP=np.eye(4), q_home=default_home(arm))
+    work = SampleWork(arm)
     stages: list[tuple[float, float, float, float, float]] = []
     raw: list[tuple[float, float, float]] = []
     lock = threading.Lock()
     with Bus(BusConfig.connector(port)) as bus:
         setpoints = bus.publisher(SETPOINT_KEY, JointState)
-        q_last: list[Array | None] = [None]
 
         def on_pose(sample: PoseSample) -> None:
             t_in = now()  # decoded and validated by the bus
-            core.tracker_sample(sample.stamp, pose_matrix(sample))
+            work.estimate(sample)
             t_estimated = now()
-            X_BP = core.X_BP(t_estimated)
-            p_B = X_BP[:3, :3] @ P_P + X_BP[:3, 3]
-            q = arm.ik(pitch_roll_target(p_B, 0.0, 0.0), q_last[0])[0]
-            q_last[0] = q
+            q = work.solve(t_estimated)
             t_solved = now()
-            payload = encode(JointState(stamp=sample.stamp, q=tuple(q.tolist())))
+            payload = work.reply(sample.stamp, q)
             t_put = now()
             setpoints.put_raw(payload)  # put() is a type check, encode and put_raw
             with lock:

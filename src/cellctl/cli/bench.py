@@ -1,4 +1,5 @@
-"""`cellctl bench kin|servo|diagnose|bus`: benchmarks printing medians, percentiles, ratios."""
+"""`cellctl bench kin|servo|diagnose|bus|idle-cost`: benchmarks printing medians, percentiles,
+ratios."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ from typing import Any
 
 from cellctl.bench import bus as bus_bench
 from cellctl.bench import diagnose as diagnose_bench
+from cellctl.bench import idle_cost as idle_cost_bench
 from cellctl.bench import kin as kin_bench
 from cellctl.bench import servo as servo_bench
 from cellctl.bench import sindy_baseline
@@ -64,6 +66,12 @@ def register(sub: Any) -> None:
     b.add_argument("--rate", type=float, default=300.0, help="[Hz] tracker sample rate, per leg")
     b.add_argument("--servo-seconds", type=float, default=3.0, help="[s] of the 1 kHz servo loop")
     b.set_defaults(run=_bus)
+    w = bsub.add_parser(
+        "idle-cost",
+        help="the robot's per-sample work back to back and after idle gaps (asleep, busy in C)",
+    )
+    w.add_argument("--samples", type=int, default=300, help="timed samples per condition")
+    w.set_defaults(run=_idle_cost)
 
 
 def _kin(args: argparse.Namespace) -> int:
@@ -139,4 +147,19 @@ def _bus(args: argparse.Namespace) -> int:
             "their ratios say more about the load than the bus — run it again"
         )
     print(report.jitter_line())
+    return 0
+
+
+def _idle_cost(args: argparse.Namespace) -> int:
+    if args.samples < 10:
+        print("cellctl bench idle-cost: --samples must be at least 10")
+        return 2
+    report = idle_cost_bench.run(samples=args.samples)
+    print(
+        f"cellctl bench idle-cost — the robot's work per pose sample in one process, no bus "
+        f"(decode, estimator update, X_BP̂ and IK, setpoint encoded; {bus_bench.ROBOT}), "
+        f"{report.samples} samples per condition, conditions taking turns every "
+        f"{idle_cost_bench.BLOCK} samples"
+    )
+    print(report.table())
     return 0
