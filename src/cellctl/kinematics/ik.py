@@ -158,9 +158,8 @@ def solve_ik(geom: CrsGeometry, X_BT: Array, q_ref: Array | None = None) -> IKSo
         stretched = abs(c3) > 1.0 - STRETCH_TOL
         s3 = math.sqrt(max(1.0 - c3 * c3, 0.0))
         if stretched:
-            # One elbow: the straight arm. Next to a limit the straight arm can miss it where
-            # the bend the target was computed with (|θ3| within the band) is inside: the first
-            # of the two bends inside, then.
+            # One elbow: the straight arm. Beside a limit the straight arm can miss it by
+            # ≈ |θ3|/2 where one of the two bends within the band stays inside: those next.
             elbows = [(math.copysign(1.0, c3), 0.0)] + ([(c3, s3), (c3, -s3)] if s3 > 0.0 else [])
         else:
             elbows = [(c3, s3), (c3, -s3)]
@@ -180,11 +179,11 @@ def solve_ik(geom: CrsGeometry, X_BT: Array, q_ref: Array | None = None) -> IKSo
                 break
     if not found:
         if limit_misses:
+            branches = ", ".join(dict.fromkeys(limit_misses))  # a stretched arm's bends repeat
             raise UnreachableError(
                 UnreachableReason.JOINT_LIMITS,
-                f"branches {', '.join(limit_misses)} reach the tip, each with a joint outside "
-                f"its limits (lower {np.round(lo, 4).tolist()}, "
-                f"upper {np.round(hi, 4).tolist()} rad)",
+                f"branches {branches} reach the tip, each with a joint outside its limits "
+                f"(lower {np.round(lo, 4).tolist()}, upper {np.round(hi, 4).tolist()} rad)",
             )
         raise UnreachableError(
             UnreachableReason.BEYOND_REACH, "; ".join(dict.fromkeys(reach_misses))
