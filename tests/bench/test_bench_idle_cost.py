@@ -26,7 +26,7 @@ def test_bench_idle_cost_prints_every_condition(capsys: pytest.CaptureFixture[st
     assert lines[2].split()[-2:] == ["1.00×", "1.00×"]  # back to back is its own baseline
 
 
-def test_the_busy_wait_waits_about_as_long_as_asked() -> None:
+def test_the_busy_wait_waits_at_least_as_long_as_asked() -> None:
     start = time.perf_counter()
     bench.busy_wait_in_c(0.02)
     assert 0.02 <= time.perf_counter() - start < 0.5  # a stall of the machine may lengthen it
