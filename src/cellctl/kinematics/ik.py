@@ -156,13 +156,16 @@ def solve_ik(geom: CrsGeometry, X_BT: Array, q_ref: Array | None = None) -> IKSo
             )
             continue
         stretched = abs(c3) > 1.0 - STRETCH_TOL
-        s3 = math.sqrt(max(1.0 - c3 * c3, 0.0))
+        elbows: tuple[tuple[float, float], ...]
         if stretched:
             # One elbow: the straight arm. Beside a limit the straight arm can miss it by
             # ≈ |θ3|/2 where one of the two bends within the band stays inside: those next.
-            elbows = [(math.copysign(1.0, c3), 0.0)] + ([(c3, s3), (c3, -s3)] if s3 > 0.0 else [])
+            bend = math.sqrt(max(1.0 - c3 * c3, 0.0))
+            straight = (math.copysign(1.0, c3), 0.0)
+            elbows = (straight, (c3, bend), (c3, -bend)) if bend > 0.0 else (straight,)
         else:
-            elbows = [(c3, s3), (c3, -s3)]
+            s3 = math.sqrt(1.0 - c3 * c3)
+            elbows = ((c3, s3), (c3, -s3))
         for c3e, s3e in elbows:
             t3 = math.atan2(s3e, c3e)
             if dist2 > 1e-24:
