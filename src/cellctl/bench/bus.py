@@ -41,6 +41,7 @@ import numpy as np
 from cellctl.bus import Bus, BusConfig, BusError, JointState, PoseSample, encode, key, now
 from cellctl.bus.codec import ENCODING
 from cellctl.demo import DEFAULT_X_BP
+from cellctl.devices.streams import pose_matrix
 from cellctl.geometry import Array, pitch_roll_target
 from cellctl.robots import Arm, load_arm
 
@@ -186,8 +187,6 @@ class SampleWork:
         self._q_last: Array | None = None
 
     def estimate(self, sample: PoseSample) -> None:
-        from cellctl.devices.streams import pose_matrix
-
         self.core.tracker_sample(sample.stamp, pose_matrix(sample))
 
     def solve(self, t: float) -> Array:
