@@ -66,6 +66,13 @@ def rotation_angle(R_AB: ArrayLike) -> Array:
     return angle
 
 
+def tool_rotation_in_arm_plane(pitch: float, roll: float) -> tuple[float, ...]:
+    """R_1T = RotX(−90°)·RotZ(pitch)·RotX(−90°)·RotZ(roll), row-major: the CRS tool's rotation
+    seen after the waist, pitch being θ2 + θ3 + θ4 and roll θ5 (the IK's and the targets')."""
+    cp, sp, cr, sr = math.cos(pitch), math.sin(pitch), math.cos(roll), math.sin(roll)
+    return (cp * cr, -cp * sr, -sp, -sr, -cr, 0.0, -sp * cr, sp * sr, -cp)
+
+
 def pitch_roll_target(position: ArrayLike, pitch: float, roll: float) -> Array:
     """X_BT for the CRS tool: tip at `position` [m] in B, approach in the arm's vertical plane.
 
@@ -73,20 +80,17 @@ def pitch_roll_target(position: ArrayLike, pitch: float, roll: float) -> Array:
     straight down; positive tilts the approach towards the base); `roll` [rad] is θ5 about the
     approach. The arm plane is the vertical plane through the base axis and `position`.
     """
-    # R = RotZ(θ1)·RotX(−90°)·RotZ(pitch)·RotX(−90°)·RotZ(roll), written out on floats: it is
-    # on every setpoint's path, where five 3×3 numpy products cost 14 µs against 2.
+    # R = RotZ(θ1)·R_1T written out on floats: it is on every setpoint's path, where five 3×3
+    # numpy products cost 14 µs against 2.
     x, y, z = np.asarray(position, dtype=float).reshape(3).tolist()
     rho = math.hypot(x, y)
     c1, s1 = (x / rho, y / rho) if rho > 0.0 else (1.0, 0.0)
-    cp, sp, cr, sr = math.cos(pitch), math.sin(pitch), math.cos(roll), math.sin(roll)
-    # the rows of RotX(−90°)·RotZ(pitch)·RotX(−90°)·RotZ(roll) (the IK's R_1T)
-    a0, a1, a2 = cp * cr, -cp * sr, -sp
-    b0, b1 = -sr, -cr
+    a0, a1, a2, b0, b1, b2, *row2 = tool_rotation_in_arm_plane(pitch, roll)
     return np.array(
         [
-            [c1 * a0 - s1 * b0, c1 * a1 - s1 * b1, c1 * a2, x],
-            [s1 * a0 + c1 * b0, s1 * a1 + c1 * b1, s1 * a2, y],
-            [-sp * cr, sp * sr, -cp, z],
+            [c1 * a0 - s1 * b0, c1 * a1 - s1 * b1, c1 * a2 - s1 * b2, x],
+            [s1 * a0 + c1 * b0, s1 * a1 + c1 * b1, s1 * a2 + c1 * b2, y],
+            [*row2, z],
             [0.0, 0.0, 0.0, 1.0],
         ]
     )

@@ -34,7 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cellctl.errors import UnreachableError, UnreachableReason
-from cellctl.geometry import Array, rotation_angle
+from cellctl.geometry import Array, rotation_angle, tool_rotation_in_arm_plane
 from cellctl.kinematics.dh import CrsGeometry
 
 TWO_PI = 2.0 * math.pi
@@ -56,19 +56,13 @@ class IKSolution(NamedTuple):
     branches: tuple[str, ...]  # which of BRANCHES each row is
 
 
-def _reached(phi: float, th5: float) -> tuple[float, ...]:
-    """R_1T = RotX(−90°)·RotZ(φ)·RotX(−90°)·RotZ(θ5), row-major."""
-    cp, sp, c5, s5 = math.cos(phi), math.sin(phi), math.cos(th5), math.sin(th5)
-    return (cp * c5, -cp * s5, -sp, -s5, -c5, 0.0, -sp * c5, sp * s5, -cp)
-
-
 def _angle_to_reached(t: tuple[float, ...], phi: float, th5: float) -> float:
     """Geodesic angle [rad] between the target R_1T (row-major t) and the reached one.
 
     From the full relative rotation M = Tᵀ·R, as atan2(|vee(M − Mᵀ)|/2, (tr M − 1)/2): acos of
     the trace alone loses half the digits near zero (1e-16 round-off reads as 1.5e-8 rad).
     """
-    r = _reached(phi, th5)
+    r = tool_rotation_in_arm_plane(phi, th5)
     m = [[sum(t[3 * k + i] * r[3 * k + j] for k in range(3)) for j in range(3)] for i in range(3)]
     sin = 0.5 * math.sqrt(
         (m[2][1] - m[1][2]) ** 2 + (m[0][2] - m[2][0]) ** 2 + (m[1][0] - m[0][1]) ** 2
