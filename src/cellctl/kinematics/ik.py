@@ -289,10 +289,10 @@ def _ik_chunk(geom: CrsGeometry, X: Array, sols: Array, valid: Array, residual: 
         bent = np.sqrt(1.0 - np.minimum(c3 * c3, 1.0))  # unreachable rows: 0, invalid anyway
         straight = np.where(stretched, np.sign(c3), c3)
         s3 = np.where(stretched, 0.0, bent)
+        joints = (t1, phi, th5, u, w, dist2)
         for e, sign in enumerate((1.0, -1.0)):
             k = 2 * b + e
             ok = reachable if e == 0 else reachable & ~stretched  # stretched: one elbow only
-            joints = (t1, phi, th5, u, w, dist2)
             valid[:, k] = _elbow_batch(geom, joints, straight, sign * s3, ok=ok, out=sols[:, k])
             for bend in (1.0, -1.0) if e == 0 else ():  # as solve_ik: the two bends next
                 retry = np.flatnonzero(stretched & ok & np.logical_not(valid[:, k]))
