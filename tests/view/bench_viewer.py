@@ -64,6 +64,7 @@ sys.path.insert(0, str(ROOT))
 from tests.ports import free_port_block  # noqa: E402
 from tests.view import browser  # noqa: E402
 
+from cellctl.bench.bus import servo_period_errors  # noqa: E402
 from cellctl.view import start_viewer  # noqa: E402
 from cellctl.view._panels import ESTOP_LABEL  # noqa: E402
 
@@ -109,13 +110,17 @@ def _probe(seconds: float) -> list[float]:
     out = subprocess.run(
         [sys.executable, "-c", PROBE, str(seconds)], capture_output=True, text=True, check=True
     )
-    return [float(e) for e in _period_errors_us(out.stdout)]
+    return [float(e) for e in _period_errors_us(_period_starts(out.stdout))]
 
 
-def _period_errors_us(probe_output: str) -> np.ndarray:
-    """|period error| [µs] of each period, from the probe's printed period starts."""
-    starts = np.asarray(json.loads(probe_output.strip().splitlines()[-1]))
-    return np.abs(np.diff(starts) - 1e-3) * 1e6
+def _period_starts(probe_output: str) -> np.ndarray:
+    """The probe's printed period starts [s]."""
+    return np.asarray(json.loads(probe_output.strip().splitlines()[-1]))
+
+
+def _period_errors_us(starts: np.ndarray) -> np.ndarray:
+    """|period error| [µs] of each period, from its start times."""
+    return np.abs(servo_period_errors(starts)) * 1e6
 
 
 def _started(args: list[str]) -> tuple[subprocess.Popen[str], str]:
@@ -269,8 +274,8 @@ def jitter_paired(seconds: float, slice_s: float, rendering: str) -> None:
         if viewer.poll() is None:
             viewer.kill()
         _finish(cell)
-    starts = np.asarray(json.loads(out.strip().splitlines()[-1]))
-    errors = _period_errors_us(out)
+    starts = _period_starts(out)
+    errors = _period_errors_us(starts)
     which = np.searchsorted([t for t, _ in slices], starts[1:], side="right") - 1
     print(
         f"{len(slices)} slices of {slice_s:g} s, browser rendering {rendering}; the page "

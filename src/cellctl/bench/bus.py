@@ -145,8 +145,13 @@ class _HoldPoint:
 
 def _servo_jitter(arm: Arm, seconds: float) -> list[float]:
     """Period errors [s] of a 1 kHz loop running ArmLoop.tick each period."""
-    errors = np.diff(servo_period_starts(arm, seconds)) - 1.0 / SERVO_RATE
-    return [float(e) for e in errors]
+    return [float(e) for e in servo_period_errors(servo_period_starts(arm, seconds))]
+
+
+def servo_period_errors(starts: Array) -> Array:
+    """Each period's error [s], signed: its length less 1/SERVO_RATE, from its start times."""
+    errors: Array = np.diff(starts) - 1.0 / SERVO_RATE
+    return errors
 
 
 def servo_period_starts(arm: Arm, seconds: float) -> Array:
