@@ -162,6 +162,18 @@ MALFORMED = [
     # The IK divides by a2·a3: a zero-length upper arm or forearm is not a CRS arm.
     ("zero-a2", _set(("joint", 2, "a"), 0.0), r"joint\[2\]\.a"),
     ("zero-a3", _set(("joint", 3, "a"), 0.0), r"joint\[3\]\.a"),
+    # A misspelt key would fall back on a default (metres) or leave a value unread.
+    ("misspelt-length-unit", _prepend("length_units", "mm"), r"length_units.*length_unit'"),
+    (
+        "misspelt-joint-key",
+        _set(("joint", 1, "max_velocty"), 3.67),
+        r"joint\[1\]\.max_velocty.*max_velocity'",
+    ),
+    ("unknown-link-key", _set(("joint", 0, "link", "colour"), "red"), r"joint\[0\]\.link\.colour"),
+    ("unknown-column-key", _set(("base_column", "radious"), 0.1), r"base_column\.radious"),
+    ("unknown-top-key", _prepend("colour", "red"), r"'colour': unknown key"),
+    # Two joints of one name would make a URDF with two joints of that name.
+    ("duplicate-joint-name", _set(("joint", 1, "name"), "waist"), r"joint\[1\]\.name.*joint\[0\]"),
 ]
 
 

@@ -19,6 +19,7 @@ The file must exist when the robot file is read; its contents are read by the vi
 
 from __future__ import annotations
 
+import difflib
 import math
 import tomllib
 from collections.abc import Mapping
@@ -123,6 +124,22 @@ _JOINT_FLOATS = (
 )
 
 
+_TOP_KEYS = ("name", "description", "length_unit", "angle_unit", "joint", "base_column", "base")
+_JOINT_KEYS = (
+    "name",
+    "alpha",
+    "a",
+    "d",
+    "lower",
+    "upper",
+    "encoder_counts",
+    "friction",
+    "link",
+) + _JOINT_FLOATS
+_LINK_KEYS = ("mass", "com", "inertia", "visual")
+_COLUMN_KEYS = ("radius", "height")
+
+
 class _Reader:
     """Pulls typed fields out of a TOML table; every error names the file and the field."""
 
@@ -132,6 +149,15 @@ class _Reader:
     def fail(self, field: str, why: str) -> ConfigError:
         place = f"{self.where}.{field}" if self.where else field
         return ConfigError(f"{self.source}: field '{place}': {why}")
+
+    def known_keys(self, keys: tuple[str, ...]) -> None:
+        """Refuse a key the table should not have: a misspelt one would silently fall back
+        on a default (a length unit, say), or leave a value unread."""
+        for key in self.table:
+            if key not in keys:
+                near = difflib.get_close_matches(key, keys, n=1)
+                hint = f" (did you mean '{near[0]}'?)" if near else f"; valid: {', '.join(keys)}"
+                raise self.fail(key, f"unknown key{hint}")
 
     def number(self, field: str, *, positive: bool = False, nonneg: bool = False) -> float:
         if field not in self.table:
@@ -205,6 +231,7 @@ def _visual(source: str, table: Any, where: str, m: float, rad: float) -> Visual
 def _joint(source: str, table: Mapping[str, Any], i: int, m: float, rad: float) -> JointSpec:
     """One [[joint]]; lengths (DH, centre of mass) scale by m, angles by rad, to SI."""
     r = _Reader(source, table, f"joint[{i}]")
+    r.known_keys(_JOINT_KEYS)
     lower, upper = r.number("lower") * rad, r.number("upper") * rad
     if not lower < upper:
         raise r.fail("upper", f"must exceed lower ({lower:.6g} rad), got {upper:.6g} rad")
@@ -221,6 +248,7 @@ def _joint(source: str, table: Mapping[str, Any], i: int, m: float, rad: float) 
         )
     link_table = r.table_of("link")
     lr = _Reader(source, link_table, f"joint[{i}].link")
+    lr.known_keys(_LINK_KEYS)
     inertia = tuple(m * m * x for x in lr.vector("inertia", 6))  # [kg·m²]: length squared
     if min(inertia[:3]) < 0:
         raise lr.fail("inertia", "principal moments Ixx, Iyy, Izz must be ≥ 0")
@@ -252,13 +280,22 @@ def _joint(source: str, table: Mapping[str, Any], i: int, m: float, rad: float) 
 def parse_description(data: Mapping[str, Any], source: str) -> ArmDescription:
     """Validate a parsed robot table; `source` names it in errors."""
     r = _Reader(source, data, "")
+    r.known_keys(_TOP_KEYS)
     m = r.choice("length_unit", LENGTH_UNITS, "m")
     rad = r.choice("angle_unit", ANGLE_UNITS, "rad")
     rows = data.get("joint")
     if not isinstance(rows, list) or not rows:
         raise r.fail("joint", "expected one [[joint]] table per joint")
+    if not all(isinstance(row, dict) for row in rows):
+        raise r.fail("joint", "expected one [[joint]] table per joint")
     joints = tuple(_joint(source, row, i, m, rad) for i, row in enumerate(rows))
+    names = [j.name for j in joints]
+    for i, name in enumerate(names):
+        if name in names[:i]:
+            first = names.index(name)
+            raise r.fail(f"joint[{i}].name", f"{name!r} is joint[{first}]'s name too")
     col = _Reader(source, r.table_of("base_column"), "base_column")
+    col.known_keys(_COLUMN_KEYS)
     return ArmDescription(
         name=r.string("name"),
         description=r.string("description", ""),
