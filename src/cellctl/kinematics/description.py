@@ -126,16 +126,9 @@ _JOINT_FLOATS = (
 
 _TOP_KEYS = ("name", "description", "length_unit", "angle_unit", "joint", "base_column", "base")
 _JOINT_KEYS = (
-    "name",
-    "alpha",
-    "a",
-    "d",
-    "lower",
-    "upper",
-    "encoder_counts",
-    "friction",
-    "link",
-) + _JOINT_FLOATS
+    *("name", "alpha", "a", "d", "lower", "upper", "encoder_counts", "friction", "link"),
+    *_JOINT_FLOATS,
+)
 _LINK_KEYS = ("mass", "com", "inertia", "visual")
 _COLUMN_KEYS = ("radius", "height")
 
