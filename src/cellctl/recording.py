@@ -439,11 +439,14 @@ def read_bus_messages(
 
 def _summary_channels(path: str | Path) -> tuple[dict[int, Channel], dict[int, int]] | None:
     """The channels and message counts per channel id of the summary, if it is intact."""
-    with Path(path).open("rb") as stream:
-        try:
-            summary = make_reader(stream).get_summary()
-        except Exception:  # no intact summary: a torn file
-            return None
+    try:
+        with Path(path).open("rb") as stream:
+            try:
+                summary = make_reader(stream).get_summary()
+            except Exception:  # no intact summary: a torn file
+                return None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read recording: {exc.strerror}") from exc
     if summary is None:
         return None
     if summary.statistics is None:

@@ -118,7 +118,7 @@ effects = st.one_of(
 
 @given(
     st.text(),
-    st.text(min_size=1),
+    st.text(min_size=1).filter(lambda c: c != "t"),  # "t" is the time column
     pos,
     floats,
     st.lists(effects, max_size=4),
@@ -126,7 +126,7 @@ effects = st.one_of(
 def test_any_model_round_trips_exactly(
     name: str, column: str, inertia: float, gain: float, fx: list[Effect]
 ) -> None:
-    m = AxisModel(name, column, column, inertia, gain, tuple(fx))
+    m = AxisModel(name, column, f"{column} q", inertia, gain, tuple(fx))
     assert loads_axis_model(m.dumps()) == m
 
 

@@ -39,6 +39,9 @@ def register(sub: Any) -> None:
 
 
 def _diagnose(args: argparse.Namespace) -> int:
+    for option, path in (("--json", args.json), ("--out", args.out), ("--plot", args.plot)):
+        if path is not None and not path.parent.is_dir():
+            raise ConfigError(f"{option} {path}: no directory {path.parent} to write it in")
     model = load_axis_model(args.model)
     runs = [load_run(p, model.input, model.coordinate) for p in args.runs]
     if args.recording and not args.axis:
@@ -55,7 +58,8 @@ def _diagnose(args: argparse.Namespace) -> int:
         "samples": sum(len(r) for r in runs),
         "seconds": time.perf_counter() - start,
     }
-    args.json.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+    # allow_nan=False: the contract's JSON is strict; a NaN here is a bug to surface, not write
+    args.json.write_text(json.dumps(report, indent=2, allow_nan=False) + "\n", encoding="utf-8")
     if args.out:
         diagnosis.corrected.save(args.out)
     if args.plot:

@@ -58,6 +58,11 @@ class AxisModel:
             )
         if not math.isfinite(self.gain):
             raise ConfigError(f"{where}: field 'gain' must be finite, got {self.gain}")
+        if self.input == self.coordinate or "t" in (self.input, self.coordinate):
+            raise ConfigError(
+                f"{where}: fields 'input' ({self.input!r}) and 'coordinate' "
+                f"({self.coordinate!r}) must name two different columns, neither the time 't'"
+            )
         for i, e in enumerate(self.effects):
             if not isinstance(e, Effect):
                 raise ConfigError(f"{where}: effects[{i}] is not an Effect: {e!r}")

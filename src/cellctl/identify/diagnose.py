@@ -16,6 +16,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -43,6 +44,9 @@ GAP_RESOLUTION = 0.01  # [-] ... and by this much: finer gains are at the data's
 PARSIMONY = 0.03  # [-] moves this close to the best (penalized) gap count as equally good
 PENALTY = 0.03  # [-] relative gap each fitted number a move adds must buy
 SIGNIFICANT = 0.10  # [-] relative change that makes a re-fitted parameter "corrected"
+EXPLAINED_GAP = 0.25  # [-] "explains the data" needs a gap below this with nothing named;
+# correct models of the synthetic cases score 0.002–0.022, EMPS's corrected model 0.065
+MIN_FIT_SAMPLES = 100  # moving samples the fit blocks must hold: a dozen parameters are fitted
 MAX_MOVES = 4
 POLISHED = 3  # moves polished per round, best fast gaps first
 FINALIST_RANGE = 3.0  # ... among those within this factor of the best fast gap
@@ -56,6 +60,18 @@ class DiagnoseOptions:
     savgol_order: int = 3
     max_moves: int = MAX_MOVES
     progress: bool = False
+
+    def __post_init__(self) -> None:
+        for name, flag in (
+            ("window_s", " (--window)"),
+            ("block_s", " (--block)"),
+            ("savgol_s", ""),
+        ):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ConfigError(
+                    f"diagnosis option {name}{flag}: must be finite and > 0, got {value}"
+                )
 
 
 @dataclass
@@ -143,6 +159,17 @@ def prepare(runs: Sequence[Run], options: DiagnoseOptions) -> Prepared:
                 "diagnose runs of one rate together"
             )
     n_sg = max(round(options.savgol_s / dt) | 1, options.savgol_order + 2 | 1)
+    window = round(options.window_s / dt)
+    if window < 2:
+        raise ConfigError(
+            f"the shooting window ({options.window_s:g} s) is {window} sample(s) of "
+            f"{dt:g} s: it needs at least 2 (is t in seconds?)"
+        )
+    for run in runs:
+        if len(run) < 2 * n_sg:
+            raise ConfigError(
+                f"run {run.name}: {len(run)} samples; the derivatives' window alone is {n_sg}"
+            )
     q_s: list[Array] = []
     vs: list[Array] = []
     as_: list[Array] = []
@@ -182,7 +209,7 @@ def prepare(runs: Sequence[Run], options: DiagnoseOptions) -> Prepared:
         blurs,
         edges,
         dt,
-        max(round(options.window_s / dt), 2),
+        window,
     )
 
 
@@ -208,13 +235,23 @@ class Diagnosis:
             "gap_after": self.gap_after,
             "metric": self.metric,
             "disagreement": [d.to_dict() for d in self.disagreement],
-            "verdict": (
-                "the model explains the data: nothing is missing"
-                if not self.named and not self.dropped
-                else "named: " + ", ".join(n["kind"] for n in self.named)
-            ),
+            "verdict": self.verdict(),
             "moves": self.history,
         }
+
+    def verdict(self) -> str:
+        """One line: what was named, or that nothing had to be, or that nothing could be."""
+        if self.named:
+            return "named: " + ", ".join(n["kind"] for n in self.named)
+        if self.gap_after >= EXPLAINED_GAP:
+            return (
+                f"nothing named, but the model does not explain the data: its gap is "
+                f"{self.gap_after:.3g} (1: no better than keep going), and no move of the "
+                "library shrinks it"
+            )
+        if self.dropped:  # a term the data did not need, and nothing missing
+            return f"the model explains the data without {', '.join(self.dropped)}"
+        return "the model explains the data: nothing is missing"
 
 
 def _with_breakaway(model: AxisModel, stuck: FitData) -> AxisModel:
@@ -335,6 +372,13 @@ def diagnose(
     opts = options or DiagnoseOptions()
     prep = prepare(runs, opts)
     train, stuck = prep.fit_data(model, 0)
+    if len(train.q) < MIN_FIT_SAMPLES:
+        names = ", ".join(r.name for r in runs)
+        raise ConfigError(
+            f"runs {names}: {len(train.q)} samples of motion in the fit blocks, fewer than "
+            f"{MIN_FIT_SAMPLES}: the axis must move in several {opts.block_s:g} s blocks of each "
+            "run (longer runs, or a shorter --block)"
+        )
     all_moving = [prep.fit_data(model, role)[0] for role in (0, 1, 2)]
 
     def select_gap(m: AxisModel) -> float:
@@ -345,6 +389,11 @@ def diagnose(
 
     current = model
     current_gap = select_gap(current)
+    if not np.isfinite(current_gap):
+        raise ConfigError(
+            f"model {model.name}: its simulation diverges on the runs (inertia {model.inertia:g}, "
+            f"gain {model.gain:g}): check their values and units"
+        )
     history: list[dict[str, Any]] = []
     for _ in range(opts.max_moves):
         scored = []

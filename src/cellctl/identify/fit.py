@@ -161,12 +161,13 @@ def _search_shape(
     if best.size:
         step = np.maximum(np.abs(best) * 0.2, 1e-3 * data.dt)
         simplex = np.vstack([best] + [best + np.diag(step)[i] for i in range(best.size)])
-        res = minimize(
-            cost,
-            best,
-            method="Nelder-Mead",
-            options={"initial_simplex": simplex, "xatol": 1e-4, "fatol": 1e-9, "maxiter": 200},
-        )
+        with np.errstate(invalid="ignore"):  # a simplex of unfit shapes (cost inf) is no error
+            res = minimize(
+                cost,
+                best,
+                method="Nelder-Mead",
+                options={"initial_simplex": simplex, "xatol": 1e-4, "fatol": 1e-9, "maxiter": 200},
+            )
         if res.fun <= min(scores):
             best = np.clip(res.x, lows, highs)
     return tuple(float(x) for x in best)

@@ -51,6 +51,9 @@ def load_run(path: str | Path, input_column: str, coordinate_column: str) -> Run
         text = path.read_text(encoding="utf-8-sig")  # a byte-order mark is not part of the header
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read run: {exc.strerror}") from exc
+    except UnicodeDecodeError as exc:
+        line = path.read_bytes()[: exc.start].count(b"\n") + 1
+        raise ConfigError(f"{path}:{line}: not UTF-8 text ({exc.reason})") from None
     lines = text.splitlines()
     first = 0
     while first < len(lines) and (lines[first].startswith("#") or not lines[first].strip()):

@@ -84,9 +84,14 @@ def simulate(model: AxisModel, windows: Windows, u: Array | None = None) -> Arra
 
 
 def gap(model: AxisModel, windows: Windows, u: Array | None = None) -> float:
-    """The disagreement measure: window RMS error relative to constant-velocity prediction."""
-    predicted = simulate(model, windows, u)
-    err = predicted[:, 1:] - windows.q[:, 1:]
+    """The disagreement measure: window RMS error relative to constant-velocity prediction;
+    inf when the model's simulation diverges (overflows) in any window."""
+    with np.errstate(over="ignore", invalid="ignore"):  # a diverging model is an answer here
+        predicted = simulate(model, windows, u)
+        err = predicted[:, 1:] - windows.q[:, 1:]
+        rms = float(np.sqrt(np.mean(err**2)))
+    if not np.isfinite(rms):
+        return float("inf")
     steps = np.arange(1, windows.q.shape[1]) * windows.dt
     naive = windows.q0[:, None] + windows.v0[:, None] * steps[None, :] - windows.q[:, 1:]
-    return float(np.sqrt(np.mean(err**2)) / max(np.sqrt(np.mean(naive**2)), 1e-300))
+    return rms / max(float(np.sqrt(np.mean(naive**2))), 1e-300)
