@@ -86,6 +86,39 @@ def test_kin_ik_json_solutions_reach_the_target(
     assert len(set(branches)) == len(branches)
 
 
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["kin", "ik", "crs-a255", "--xyz", "nan", "0", "0"],
+        ["kin", "ik", "crs-a255", "--xyz", "0.3", "0.1", "0.2", "--roll", "inf"],
+        [
+            "kin",
+            "ik",
+            "crs-a255",
+            "--xyz",
+            "0.3",
+            "0.1",
+            "0.2",
+            "--q-ref",
+            "nan",
+            "0",
+            "0",
+            "0",
+            "0",
+        ],
+        ["kin", "fk", "crs-a255", "nan", "0", "0", "0", "0"],
+    ],
+)
+def test_kin_refuses_a_non_finite_number_by_its_argument(
+    argv: list[str], capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Before, fk printed a NaN pose with exit code 0 and ik raised from deep in the solver."""
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    assert info.value.code == 2
+    assert "is not finite" in capsys.readouterr().err
+
+
 def test_kin_ik_unreachable_exits_3_with_the_reason(
     arm: Arm, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -311,6 +311,14 @@ def test_non_finite_target_raises_value_error(arm, where, bad):
         arm.solve_ik(X, q_ref=np.zeros(5))
 
 
+def test_a_huge_finite_target_is_beyond_reach_not_non_finite(arm):
+    """The finiteness check sums the entries; 1e308 + 1e308 overflows, yet nothing is NaN."""
+    X = pitch_roll_target((1e308, 1e308, 0.0), 0.0, 0.0)
+    with pytest.raises(UnreachableError) as info:
+        arm.ik(X)
+    assert info.value.reason is UnreachableReason.BEYOND_REACH
+
+
 def test_non_finite_rows_of_a_batch_are_invalid_and_do_not_spoil_the_others(arm, random_configs):
     """ik_batch documents NaN-filled invalid entries (it does not raise per row)."""
     _, X = random_configs

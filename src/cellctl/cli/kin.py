@@ -14,12 +14,26 @@ from cellctl.geometry import pitch_roll_target, rotation_angle
 from cellctl.robots import load_arm
 
 
+def finite_float(text: str) -> float:
+    """An argument that must be a finite number: a NaN or infinite joint or target would only
+    come back as NaN (fk) or fail deep in the IK."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not finite")
+    return value
+
+
 def register(sub: Any) -> None:
     p = sub.add_parser("kin", help="forward and inverse kinematics")
     ksub = p.add_subparsers(dest="kin_command", required=True, metavar="ACTION")
     fk = ksub.add_parser("fk", help="tool pose X_BT of joint angles θ1…θ5 [rad]")
     fk.add_argument("robot")
-    fk.add_argument("q", type=float, nargs=5, metavar="Q", help="DH joint angles θ1…θ5 [rad]")
+    fk.add_argument(
+        "q", type=finite_float, nargs=5, metavar="Q", help="DH joint angles θ1…θ5 [rad]"
+    )
     fk.add_argument("--deg", action="store_true", help="angles in degrees")
     fk.add_argument("--json", action="store_true", help="print JSON")
     fk.set_defaults(run=_fk)
@@ -28,14 +42,23 @@ def register(sub: Any) -> None:
     )
     ik.add_argument("robot")
     ik.add_argument(
-        "--xyz", type=float, nargs=3, required=True, metavar=("X", "Y", "Z"), help="tip in B [m]"
+        "--xyz",
+        type=finite_float,
+        nargs=3,
+        required=True,
+        metavar=("X", "Y", "Z"),
+        help="tip in B [m]",
     )
     ik.add_argument(
-        "--pitch", type=float, default=0.0, help="θ2+θ3+θ4: 0 points the tool down [rad]"
+        "--pitch", type=finite_float, default=0.0, help="θ2+θ3+θ4: 0 points the tool down [rad]"
     )
-    ik.add_argument("--roll", type=float, default=0.0, help="θ5 about the approach [rad]")
+    ik.add_argument("--roll", type=finite_float, default=0.0, help="θ5 about the approach [rad]")
     ik.add_argument(
-        "--q-ref", type=float, nargs=5, metavar="Q", help="sort solutions nearest to this [rad]"
+        "--q-ref",
+        type=finite_float,
+        nargs=5,
+        metavar="Q",
+        help="sort solutions nearest to this [rad]",
     )
     ik.add_argument(
         "--deg", action="store_true", help="angles in degrees (pitch, roll, q-ref, output)"

@@ -96,7 +96,9 @@ def solve_ik(geom: CrsGeometry, X_BT: Array, q_ref: Array | None = None) -> IKSo
     if X.shape != (4, 4):
         raise ValueError(f"X_BT must be (4, 4), got {X.shape}")
     (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz), _ = X.tolist()
-    if not math.isfinite(r00 + r01 + r02 + r10 + r11 + r12 + r20 + r21 + r22 + px + py + pz):
+    entries = (r00, r01, r02, r10, r11, r12, r20, r21, r22, px, py, pz)
+    # One sum checks all twelve, but a sum of huge finite entries overflows: look closer then.
+    if not math.isfinite(sum(entries)) and not all(map(math.isfinite, entries)):
         raise ValueError("X_BT holds NaN or infinity")
     ref = None if q_ref is None else np.asarray(q_ref, dtype=float).reshape(5).tolist()
     rho = math.hypot(px, py)
