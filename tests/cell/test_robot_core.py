@@ -109,6 +109,40 @@ def test_a_target_out_of_reach_stops_the_arm(arm: Arm, cell: CellFile) -> None:
     assert bench.core.reason.startswith("cannot follow the task")
 
 
+def test_a_start_out_of_reach_stops_and_holds_instead_of_raising(arm: Arm, cell: CellFile) -> None:
+    """A calibration that puts the tracker source a few metres off (say, millimetres read as
+    metres): the task's start is out of reach before the first move. Before, the robot device
+    died of the UnreachableError at the start."""
+    bench = Bench(arm, cell)
+    bench.core.X_BS = bench.core.X_BS.copy()
+    bench.core.X_BS[:3, 3] += [3.0, -3.0, 0.0]
+    held = bench.core.loop.plant.encoders()
+    bench.core.start()
+    bench.run(2.0)
+    assert bench.core.mode == "holding"
+    assert bench.core.reason.startswith("cannot follow the task")
+    assert "beyond reach" in bench.core.reason
+    np.testing.assert_allclose(bench.core.loop.plant.encoders(), held, atol=1e-3)
+
+
+def test_a_resume_whose_start_is_out_of_reach_keeps_holding(arm: Arm, cell: CellFile) -> None:
+    bench = Bench(arm, cell)
+    bench.core.start()
+    bench.run(20.0, until=lambda c: c.task_time(c.t) > 1.0)
+    bench.core.pause()
+    bench.run(1.0)
+    bench.core.X_RP = bench.core.X_RP.copy()
+    bench.core.X_RP[0, 3] += 1.0  # meanwhile the palette is believed a metre further out
+    bench.core.resume()
+    bench.run(0.5)
+    assert bench.core.mode == "holding"
+    assert bench.core.reason.startswith("cannot follow the task")
+    bench.core.X_RP[0, 3] -= 1.0
+    bench.core.resume()  # refused: the hold is no longer a pause's
+    bench.run(0.5)
+    assert bench.core.mode == "holding"
+
+
 def test_the_speed_slider_slows_the_task_clock_and_the_pen_stays_on_the_path(
     arm: Arm, cell: CellFile
 ) -> None:

@@ -275,7 +275,17 @@ class RobotCore:
 
     def _begin_run(self, now: float) -> None:
         q = self.loop.plant.encoders()
-        self._targets = JointTargets(self.arm, self._pose_at, dt=self.dt, t0=now, q_ref=q)
+        try:  # the task's start, where the palette is believed to be, must be reachable
+            targets = JointTargets(self.arm, self._pose_at, dt=self.dt, t0=now, q_ref=q)
+        except CellctlError as error:
+            reason = f"cannot follow the task: {error}"
+            logger.error("the task's start: %s", reason)
+            if self.mode == "holding":  # a resume: keep holding, and say why it cannot go on
+                self.reason = reason
+            else:
+                self._begin_stop(now, reason)
+            return
+        self._targets = targets
         self.mode, self.reason = "running", ""
         self._approach_since, self._settled = now, 0
         self._approach_pen_down = bool(self.task.at(self._task_from).pen_down)
