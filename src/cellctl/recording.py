@@ -22,6 +22,7 @@ what a truncated file holds (with a logged warning) instead of refusing all of i
 from __future__ import annotations
 
 import dataclasses
+import heapq
 import json
 import logging
 import threading
@@ -33,10 +34,12 @@ from pathlib import Path
 from types import TracebackType
 from typing import IO, Any, NamedTuple
 
-from mcap.exceptions import McapError
+from mcap.data_stream import ReadDataStream
 from mcap.reader import NonSeekingReader, make_reader
-from mcap.records import Channel, Schema
+from mcap.records import Channel, Chunk, ChunkIndex, Schema
 from mcap.records import Message as McapMessage
+from mcap.stream_reader import breakup_chunk
+from mcap.summary import Summary
 from mcap.writer import Writer
 
 from cellctl.bus.codec import decode, encode
@@ -346,7 +349,7 @@ def _records(path: Path, topics: Iterable[str] | None = None) -> Iterator[_Recor
             except Exception:  # a torn tail: no footer to find the summary by
                 summary = None
             if summary is not None and summary.chunk_indexes:
-                yield from reader.iter_messages(topics=wanted)
+                yield from _by_chunk(path, stream, summary, wanted)
                 return
             stream.seek(0)
             yield from _recover(path, stream, wanted)
@@ -356,12 +359,54 @@ def _records(path: Path, topics: Iterable[str] | None = None) -> Iterator[_Recor
             raise ConfigError(f"{path}: not a readable MCAP recording: {exc}") from exc
 
 
+def _by_chunk(
+    path: Path, stream: IO[bytes], summary: Summary, topics: list[str] | None
+) -> Iterator[_Record]:
+    """The messages of a file with its summary, chunk by chunk in log-time order. A chunk that
+    cannot be read (its bytes damaged: the CRC, the compression or a record fails) is skipped
+    with a warning naming its time range; the other chunks' messages all come out."""
+    chunks = sorted(
+        summary.chunk_indexes, key=lambda c: (c.message_start_time, c.chunk_start_offset)
+    )
+    pending: list[tuple[int, int, int, _Record]] = []  # (log time, chunk, index, record): a heap
+    for k, index in enumerate(chunks):
+        for i, message in enumerate(_chunk_messages(path, stream, index)):
+            channel = summary.channels.get(message.channel_id)
+            if channel is None or (topics is not None and channel.topic not in topics):
+                continue
+            schema = summary.schemas.get(channel.schema_id) if channel.schema_id else None
+            heapq.heappush(pending, (message.log_time, k, i, (schema, channel, message)))
+        # Chunks may overlap in time: release only what no later chunk can precede.
+        later = chunks[k + 1].message_start_time if k + 1 < len(chunks) else None
+        while pending and (later is None or pending[0][0] < later):
+            yield heapq.heappop(pending)[3]
+
+
+def _chunk_messages(path: Path, stream: IO[bytes], index: ChunkIndex) -> list[McapMessage]:
+    try:
+        stream.seek(index.chunk_start_offset + 1 + 8)  # past the record's opcode and length
+        chunk = Chunk.read(ReadDataStream(stream))
+        return [r for r in breakup_chunk(chunk, validate_crc=True) if isinstance(r, McapMessage)]
+    except Exception as exc:  # damaged bytes: any of the reader's or the decompressor's errors
+        logger.warning(
+            "%s: the chunk at byte %d (log time %.6f–%.6f s) is damaged (%s: %s); its messages "
+            "are skipped, the rest are read",
+            path,
+            index.chunk_start_offset,
+            index.message_start_time * 1e-9,
+            index.message_end_time * 1e-9,
+            type(exc).__name__,
+            exc,
+        )
+        return []
+
+
 def _recover(path: Path, stream: IO[bytes], topics: list[str] | None) -> Iterator[_Record]:
     records: list[_Record] = []
     reader = NonSeekingReader(stream)
     try:
         records.extend(reader.iter_messages(topics=topics, log_time_order=False))
-    except McapError as exc:
+    except Exception as exc:  # a torn record: the mcap reader's errors, struct's, the codec's
         detail = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
         logger.warning(
             "%s: the recording ends early, without its summary (%s); recovered %d messages",
@@ -389,7 +434,7 @@ def read_messages(path: str | Path, topics: set[str] | None = None) -> Iterator[
             continue
         try:
             data = json.loads(message.data)
-        except json.JSONDecodeError as exc:
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
             raise ConfigError(f"{path}: malformed JSON message on {channel.topic}: {exc}") from exc
         yield Message(channel.topic, message.log_time * 1e-9, data)
 
@@ -430,7 +475,7 @@ def read_bus_messages(
                 message: BusMessage = pose_from_frame_transform(data)
             else:
                 message = decode(cls, record.data)
-        except json.JSONDecodeError as exc:
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
             raise ConfigError(f"{at}: not JSON: {exc}") from None
         except MessageError as exc:
             raise ConfigError(f"{at}: {exc}") from None

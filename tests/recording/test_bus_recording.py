@@ -385,3 +385,50 @@ def test_a_foreign_file_is_still_a_clear_error(tmp_path: Path) -> None:
         list(read_bus_messages(bad))
     with pytest.raises(ConfigError, match="cannot read"):
         list(read_bus_messages(tmp_path / "missing.mcap"))
+
+
+def _status_recording(path: Path, n: int = 3000) -> None:
+    """n Status messages over small chunks, closed properly (with its summary)."""
+    with RecordingWriter(path, chunk_size=4 * 1024, flush_interval_s=60.0) as rec:
+        for k in range(n):
+            rec.write_message("cellctl/rec/dev/status", Status(1.0 + k * 1e-3, True, float(k)))
+
+
+@pytest.mark.parametrize("cut", [1, 8, 30, 100, 200, 500, 2000])
+def test_a_recording_cut_short_by_a_few_bytes_keeps_every_chunk(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture, cut: int
+) -> None:
+    """A copy interrupted near its end loses the summary. Before, cuts that tore the summary's
+    records mid-field (a struct error, not the reader's own) refused the whole file."""
+    whole, torn = tmp_path / "whole.mcap", tmp_path / "torn.mcap"
+    _status_recording(whole)
+    torn.write_bytes(whole.read_bytes()[:-cut])
+    with caplog.at_level(logging.WARNING, logger="cellctl.recording"):
+        rates = [m.message.rate_hz for m in read_bus_messages(torn)]  # type: ignore[attr-defined]
+    assert rates == [float(k) for k in range(3000)]
+    assert "ends early, without its summary" in caplog.text
+
+
+def test_a_damaged_chunk_is_skipped_and_named_and_the_rest_is_read(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    """Bytes flipped inside one chunk of a file whose summary is whole: before, the reader's
+    error refused the whole file (or the damage went unseen: the CRCs were not checked)."""
+    path = tmp_path / "damaged.mcap"
+    _status_recording(path)
+    with path.open("rb") as stream:
+        summary = make_reader(stream).get_summary()
+    assert summary is not None
+    chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+    assert len(chunks) > 4
+    hit = chunks[2]
+    data = bytearray(path.read_bytes())
+    middle = hit.chunk_start_offset + hit.chunk_length // 2
+    data[middle : middle + 4] = bytes(b ^ 0xFF for b in data[middle : middle + 4])
+    path.write_bytes(bytes(data))
+    with caplog.at_level(logging.WARNING, logger="cellctl.recording"):
+        rates = [m.message.rate_hz for m in read_bus_messages(path)]  # type: ignore[attr-defined]
+    assert f"the chunk at byte {hit.chunk_start_offset}" in caplog.text
+    assert "damaged" in caplog.text
+    assert 0 < 3000 - len(rates) < 2 * 3000 / len(chunks)  # one chunk's worth lost, no more
+    assert rates == sorted(rates) and rates[0] == 0.0 and rates[-1] == 2999.0
