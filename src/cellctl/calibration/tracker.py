@@ -162,6 +162,7 @@ def save_calibration(cal: TrackerCalibration, path: str | Path) -> Path:
         "motion_seconds": cal.motion_seconds,
         "registration": None if cal.registration is None else _registration_doc(cal.registration),
     }
+    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n", encoding="utf-8")
     os.replace(tmp, path)

@@ -81,8 +81,13 @@ def run_cell(
         else:
             report[name] = figures
     if options.plot is not None and traces:
-        plot_runs(traces, options.plot, f"{cell.name}: {cell.task.name}")
-        report["plot"] = str(options.plot)
+        try:  # a plot that cannot be written must not cost the report
+            options.plot.parent.mkdir(parents=True, exist_ok=True)
+            plot_runs(traces, options.plot, f"{cell.name}: {cell.task.name}")
+            report["plot"] = str(options.plot)
+        except OSError as error:
+            logger.error("%s: cannot write the plot: %s", options.plot, error)
+            report["plot_error"] = f"{options.plot}: {error}"
     if options.report is not None:
         write_report(report, options.report)
     return report

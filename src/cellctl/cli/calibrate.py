@@ -14,6 +14,7 @@ from typing import Any
 from cellctl.calibration import METHODS
 from cellctl.cell.calibrate import calibrate_cell
 from cellctl.cell.config import load_cell
+from cellctl.cli.outputs import check_output
 
 
 def register(sub: Any) -> None:
@@ -35,7 +36,10 @@ def register(sub: Any) -> None:
 
 def _tracker(args: argparse.Namespace) -> int:
     logging.basicConfig(level=logging.INFO, format="cellctl: %(message)s")
+    check_output(args.output, "--output")
+    check_output(args.json, "--json")
     cell = load_cell(args.cell)
+    check_output(args.output or cell.calibration, "the calibration file")
     figures = calibrate_cell(
         cell, progress=sys.stderr.isatty(), path=args.output, method=args.method
     )

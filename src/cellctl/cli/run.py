@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, Any
 
 from tqdm import tqdm
 
+from cellctl.cli.outputs import check_output
 from cellctl.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -77,6 +78,9 @@ def register(sub: Any) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     logging.basicConfig(level=logging.INFO, format="cellctl: %(message)s")
+    check_output(args.report, "--report")
+    check_output(args.plot, "--plot")
+    check_output(args.run_dir, "--run-dir", directory=True)
     study = _study_of(args.cell)
     if study is not None:
         return _run_study(args, study)

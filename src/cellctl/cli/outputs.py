@@ -1,0 +1,26 @@
+"""Outputs a command writes at the end of long work, checked before the work starts: a path
+that cannot be written is refused at once, not after a run or a calibration is done and lost."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from cellctl.errors import ConfigError
+
+
+def check_output(path: Path | None, option: str, *, directory: bool = False) -> None:
+    """Refuse `path` (given as `option`) unless it can be written: a file (or with `directory`,
+    a folder) there, or in folders that can be made, under a writable existing one."""
+    if path is None:
+        return
+    if path.exists() and path.is_dir() != directory:
+        kind = "a file" if directory else "a directory"
+        raise ConfigError(f"{option} {path}: is {kind}")
+    existing = path if directory and path.exists() else path.parent
+    while not existing.exists():  # the writers make the missing folders
+        existing = existing.parent
+    if not existing.is_dir():
+        raise ConfigError(f"{option} {path}: {existing} is a file, not a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise ConfigError(f"{option} {path}: the folder {existing} is not writable")
