@@ -47,7 +47,7 @@ def test_a_robot_name_stays_a_name() -> None:
 @pytest.mark.parametrize(
     ("robot", "why"),
     [
-        ('"arms/none.toml"', "cannot read robot file"),
+        ('"arms/none.toml"', "cannot read the robot file"),
         ('"no-such-arm"', "no robot named 'no-such-arm'"),
         ("7", "expected a robot name or a robot file, got 7"),
     ],

@@ -26,7 +26,6 @@ comes from the calibration file.
 from __future__ import annotations
 
 import importlib
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -42,6 +41,7 @@ from cellctl.errors import ConfigError
 from cellctl.geometry import Array
 from cellctl.planning.palette_motion import PaletteMotion
 from cellctl.robots import load_arm
+from cellctl.tomlfile import read_toml
 
 ARM_DEVICES = ("plotter", "tracker", "robot")  # started in this order: truth, sensor, arm
 RIG_CONFIGS = {  # rig kind: its device's config class (module, name), imported when checked
@@ -259,12 +259,7 @@ def load_cell(path: str | Path) -> CellFile:
     """Parse and check a cell file; every device table is validated here, before any process
     starts, so a mistake is reported with the file and the key."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except OSError as error:
-        raise ConfigError(f"{path}: cannot read the cell file: {error.strerror}") from None
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(f"{path}: not valid TOML: {error}") from None
+    _, data = read_toml(path, "cell file")
     refuse_unknown(data, set(TABLES), f"{path}: tables")
     where = str(path)
     cell = _table(data, "cell", where)

@@ -130,7 +130,7 @@ def _study_of(path: Path) -> str | None:
     """The in-process study a cell file names in [cell].study, or None (a cell of devices)."""
     try:
         data = tomllib.loads(path.read_text())
-    except (OSError, tomllib.TOMLDecodeError):
+    except (OSError, ValueError):  # unreadable, not UTF-8 (or with a BOM), not TOML
         return None  # load_cell names the problem
     cell = data.get("cell", {})
     study = cell.get("study") if isinstance(cell, dict) else None

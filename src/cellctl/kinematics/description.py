@@ -21,13 +21,13 @@ from __future__ import annotations
 
 import difflib
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from cellctl.errors import ConfigError
+from cellctl.tomlfile import read_toml
 
 LENGTH_UNITS = {"m": 1.0, "mm": 1e-3, "in": 0.0254}  # [m] per unit
 ANGLE_UNITS = {"rad": 1.0, "deg": math.pi / 180.0}  # [rad] per unit
@@ -311,10 +311,5 @@ def _base_visual(source: str, data: Mapping[str, Any], m: float, rad: float) -> 
 
 def load_description(path: Path) -> ArmDescription:
     """Read and validate a robot file."""
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read robot file: {exc.strerror}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from exc
+    _, data = read_toml(path, "robot file")
     return parse_description(data, str(path))

@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import tomllib
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -22,6 +21,7 @@ from cellctl.errors import ConfigError
 from cellctl.robots import ROBOTS_DIR
 from cellctl.study.lps_drawing import Progress, run_setup
 from cellctl.study.lps_drawing_config import parse_lps_drawing
+from cellctl.tomlfile import read_toml
 
 CELLS_DIR = ROBOTS_DIR.parent / "cells"  # the repository's cells/ folder
 
@@ -49,12 +49,7 @@ def run_lps_drawing(
 
 
 def load_cell_tables(path: Path) -> dict[str, Any]:
-    try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read the cell file: {exc.strerror}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from exc
+    return read_toml(path, "cell file")[1]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import tomllib
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -19,6 +18,7 @@ from cellctl.geometry import Array
 from cellctl.tasks._curves import Curve, EllipticArc, Line
 from cellctl.tasks._svg import read_svg
 from cellctl.tasks._task import Stroke, Task
+from cellctl.tomlfile import read_toml
 
 UNITS = {"mm": 1e-3, "m": 1.0}  # [m] per file length unit
 DIRECTIONS = ("ccw", "cw")
@@ -286,11 +286,5 @@ def parse_task(data: dict[str, Any], file: Path) -> Task:
 def load_task(path: str | Path) -> Task:
     """Read and validate a task file; raises ConfigError naming the file, table and key."""
     file = Path(path)
-    try:
-        with file.open("rb") as f:
-            data = tomllib.load(f)
-    except OSError as e:
-        raise ConfigError(f"{file}: cannot read the task file: {e.strerror or e}") from None
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"{file}: not valid TOML: {e}") from None
+    _, data = read_toml(file, "task file")
     return parse_task(data, file)

@@ -5,7 +5,6 @@ back into that text, and the task an uploaded SVG becomes."""
 from __future__ import annotations
 
 import tempfile
-import tomllib
 from pathlib import Path
 from typing import NamedTuple
 
@@ -15,6 +14,7 @@ from cellctl.errors import ConfigError
 from cellctl.tasks._load import load_task
 from cellctl.tasks._svg import read_svg
 from cellctl.tasks._task import Task
+from cellctl.tomlfile import read_toml
 
 SVG_FILE = "task.svg"  # the file name the strokes of an uploaded drawing refer to
 UPLOAD_SIZE_MM = 60.0  # an uploaded drawing is scaled so its larger side is this long
@@ -46,13 +46,7 @@ def task_from_text(text: TaskText) -> Task:
 
 def task_text(path: Path) -> TaskText:
     """A task file as text, with the SVG its strokes name: one SVG beside the file at most."""
-    try:
-        toml = path.read_text()
-        data = tomllib.loads(toml)
-    except OSError as error:
-        raise ConfigError(f"{path}: cannot read the task file: {error.strerror}") from None
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(f"{path}: not valid TOML: {error}") from None
+    toml, data = read_toml(path, "task file")
     strokes = data.get("stroke", [])
     files = {str(s.get("file")) for s in strokes if isinstance(s, dict) and s.get("type") == "svg"}
     if not files:
