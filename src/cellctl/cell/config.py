@@ -26,6 +26,7 @@ comes from the calibration file.
 from __future__ import annotations
 
 import importlib
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -245,7 +246,7 @@ def _mesh(bus: Mapping[str, Any], where: str) -> MeshPlan:
     port = bus.get("port", DEFAULT_PORT)
     if mode not in ("peer", "client"):
         raise ConfigError(f"{where}.mode: {mode!r} is not 'peer' or 'client'")
-    if not isinstance(port, int) or not 1 <= port <= 65000:
+    if isinstance(port, bool) or not isinstance(port, int) or not 1 <= port <= 65000:
         raise ConfigError(f"{where}.port: {port!r} is not a port number")
     connect = tuple(bus.get("connect", ()))
     if mode == "client" and not connect:
@@ -268,7 +269,10 @@ def load_cell(path: str | Path) -> CellFile:
     )
     name = check_part(f"{where} [cell].name", cell.get("name", path.stem))
     duration = cell.get("duration")
-    if duration is not None and not (isinstance(duration, int | float) and duration > 0):
+    if duration is not None and (
+        isinstance(duration, bool)
+        or not (isinstance(duration, int | float) and 0 < duration < math.inf)
+    ):
         raise ConfigError(f"{where} [cell].duration: {duration!r} is not a positive time [s]")
     rigs = {kind: _table(data, kind, where) for kind in RIG_CONFIGS if kind in data}
     for kind, table in rigs.items():
@@ -292,6 +296,13 @@ def load_cell(path: str | Path) -> CellFile:
     )
 
 
+def _flag(table: Mapping[str, Any], key: str, where: str) -> bool:
+    value = table.get(key, False)
+    if not isinstance(value, bool):
+        raise ConfigError(f"{where}.{key}: {value!r} is not true or false")
+    return value
+
+
 def _arm(data: Mapping[str, Any], cell: Mapping[str, Any], path: Path) -> ArmCell:
     where = str(path)
     if "task" not in cell:
@@ -313,7 +324,7 @@ def _arm(data: Mapping[str, Any], cell: Mapping[str, Any], path: Path) -> ArmCel
     arm = ArmCell(
         task=task,
         calibration=calibration,
-        compare_uncorrected=bool(cell.get("compare_uncorrected", False)),
+        compare_uncorrected=_flag(cell, "compare_uncorrected", f"{where} [cell]"),
         X_BW=frames["X_BW"],  # type: ignore[arg-type]
         X_BS=frames["X_BS"],  # type: ignore[arg-type]
         X_RP=frames["X_RP"],  # type: ignore[arg-type]

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import signal
 import sys
 import threading
@@ -56,12 +57,14 @@ def register(sub: Any) -> None:
         default=VIEW_WAIT_S,
         help="[s] with --view, how long the cell's start waits for a first page (0: not at all)",
     )
-    p.add_argument("--duration", type=float, default=None, help="[s] stop each phase after this")
+    p.add_argument("--duration", type=_seconds, default=None, help="[s] stop each phase after this")
     p.add_argument("--task", type=Path, default=None, help="task file instead of the cell's")
     p.add_argument("--report", type=Path, default=None, help="write the run report (JSON)")
     p.add_argument("--plot", type=Path, default=None, help="draw the ink and the tip error (PNG)")
     p.add_argument("--run-dir", type=Path, default=Path("runs"), help="recordings and logs")
-    p.add_argument("--port", type=int, default=None, help="bus base port instead of the cell's")
+    p.add_argument(
+        "--port", type=_port, default=None, help="bus base port instead of the cell's (1–65000)"
+    )
     p.add_argument(
         "--compare-uncorrected",
         action=argparse.BooleanOptionalAction,
@@ -74,6 +77,20 @@ def register(sub: Any) -> None:
     )
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(run=_run)
+
+
+def _seconds(text: str) -> float:
+    value = float(text)  # argparse names the option when this raises ValueError
+    if not 0.0 < value < math.inf:
+        raise argparse.ArgumentTypeError(f"{text}: a duration is a positive number of seconds")
+    return value
+
+
+def _port(text: str) -> int:
+    value = int(text)
+    if not 1 <= value <= 65000:  # as [bus].port: device i listens on port + i
+        raise argparse.ArgumentTypeError(f"{text}: a base port is 1 to 65000")
+    return value
 
 
 def _run(args: argparse.Namespace) -> int:

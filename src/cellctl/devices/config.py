@@ -7,8 +7,10 @@ also accepted): R = Rz(yaw) · Ry(pitch) · Rx(roll), the fixed-axis roll-pitch-
 
 from __future__ import annotations
 
+import collections.abc
 import dataclasses
 import math
+import typing
 from collections.abc import Mapping
 from typing import Any
 
@@ -32,8 +34,41 @@ def refuse_unknown(data: Mapping[str, Any], allowed: set[str], where: str) -> No
 
 
 def known_fields(cls: type, data: Mapping[str, Any], where: str) -> None:
-    """ConfigError naming `where` if `data` has keys the dataclass `cls` does not."""
+    """ConfigError naming `where` if `data` has keys the dataclass `cls` does not, or a value
+    not of its field's type: a number (finite; a bool is none), a bool, a string, an integer,
+    a list of numbers or of strings, a table. (Frames, typed Array, are read by
+    `frame_from_mapping`.) TOML would take `plant = "no"` for a string, and Python for true."""
     refuse_unknown(data, {f.name for f in dataclasses.fields(cls)}, where)
+    hints = typing.get_type_hints(cls)
+    for name, value in data.items():
+        problem = _type_problem(hints[name], value)
+        if problem:
+            raise ConfigError(f"{where}.{name}: {value!r} is not {problem}")
+
+
+def _type_problem(tp: Any, value: object) -> str:
+    """What `value` should have been for the field type `tp`, or "" when it is that."""
+    origin = typing.get_origin(tp)
+    if tp is float:
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            return "" if math.isfinite(value) else "a finite number"
+        return "a finite number"
+    if tp is int:
+        return "" if isinstance(value, int) and not isinstance(value, bool) else "an integer"
+    if tp is bool:
+        return "" if isinstance(value, bool) else "true or false"
+    if tp is str:
+        return "" if isinstance(value, str) else "a string"
+    if origin is tuple:
+        args = typing.get_args(tp)
+        item, n = args[0], None if args[-1] is Ellipsis else len(args)
+        what = f"a list of {n or 'any number of'} {'numbers' if item is float else 'strings'}"
+        if not isinstance(value, list | tuple) or (n is not None and len(value) != n):
+            return what
+        return what if any(_type_problem(item, v) for v in value) else ""
+    if origin in (Mapping, collections.abc.Mapping) or tp is Mapping:
+        return "" if isinstance(value, Mapping) else "a table"
+    return ""  # frames (Array) and anything else: read by their own functions
 
 
 def _vector3(value: object, where: str, scale: float) -> Array:

@@ -67,6 +67,13 @@ class TrackerDeviceConfig:
         config = cls(**{**data, **frames})
         if config.sensor not in SENSORS:
             raise ConfigError(f"{where}.sensor: {config.sensor!r}; known: {', '.join(SENSORS)}")
+        if config.sensor == "fastrak-sim":  # the spec checked here, before any process starts
+            known_fields(TrackerSpec, config.spec, f"{where}.spec")
+            tracker_spec(config, where)
+        elif config.sensor == "lps-sim":
+            from cellctl.sensors.lps import LpsSpec
+
+            known_fields(LpsSpec, config.spec, f"{where}.spec")
         return config
 
 
@@ -78,7 +85,7 @@ def tracker_spec(config: TrackerDeviceConfig, where: str = "tracker") -> Tracker
             spec[name] = tuple(spec[name])
     try:
         return TrackerSpec(**spec)
-    except TypeError as error:
+    except (TypeError, ValueError) as error:
         raise ConfigError(f"{where}.spec: {error}") from None
 
 

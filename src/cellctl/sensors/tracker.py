@@ -38,6 +38,25 @@ class TrackerSpec:
     jitter: bool = True
     seed: int = 0
 
+    def __post_init__(self) -> None:
+        """ValueError naming the field: a bad value would otherwise surface as numpy's error
+        from inside the running tracker."""
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"seed {self.seed!r}: must be an integer ≥ 0")
+        if not self.rate_hz > 0.0:
+            raise ValueError(f"rate_hz {self.rate_hz!r}: must be > 0")
+        for name in (
+            "latency_s",
+            "jitter_position_m",
+            "jitter_angle_rad",
+            "distortion_position_m",
+            "distortion_angle_rad",
+        ):
+            if not getattr(self, name) >= 0.0:
+                raise ValueError(f"{name} {getattr(self, name)!r}: must be ≥ 0")
+        if not all(h > 0.0 for h in self.volume_half_size):
+            raise ValueError(f"volume_half_size {self.volume_half_size!r}: must be > 0 each")
+
 
 class DistortionField:
     """A smooth, repeatable field over space: a sum of long-wavelength plane waves, scaled so
