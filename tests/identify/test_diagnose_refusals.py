@@ -168,3 +168,17 @@ def test_a_missing_recording_is_refused_by_name(
     gone = tmp_path / "gone.mcap"
     argv = [str(model_file), "--recording", str(gone), "--axis", "robot.j1"]
     _expect_refusal([*argv, "--json", str(tmp_path / "r.json")], capsys, "cannot read recording")
+
+
+def test_a_model_with_a_huge_inertia_still_gets_a_strict_json_report(run_csv: Path) -> None:
+    """Inertia 1e300: the residual's squares overflowed and every disagreement share was NaN,
+    written into the report as NaN (not JSON). Now the shares are of the scaled residual."""
+    code, report_file = _diagnose(TRUTH.replace(name="heavy", inertia=1e300), run_csv)
+    assert code == 0
+    report = json.loads(report_file.read_text(encoding="utf-8"), parse_constant=_refuse)
+    assert report["disagreement"]
+    assert all(0.0 <= d["share"] <= 1.0 for d in report["disagreement"])
+
+
+def _refuse(constant: str) -> float:
+    raise AssertionError(f"{constant} in a JSON report")

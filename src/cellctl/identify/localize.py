@@ -62,8 +62,13 @@ def _best_range(values: Array, energy: Array) -> Disagreement | None:
 
 
 def locate(residual: Array, variables: dict[str, Array], top: int = 3) -> list[Disagreement]:
-    """The `top` variables where the squared residual concentrates most, best first."""
-    energy = residual**2
+    """The `top` variables where the squared residual concentrates most, best first. None
+    when the residual is not finite everywhere (a model whose terms overflow): shares of an
+    infinite total say nothing."""
+    if not np.all(np.isfinite(residual)):
+        return []
+    scale = float(np.max(np.abs(residual))) if residual.size else 0.0
+    energy = (residual / scale) ** 2 if scale > 0.0 else residual**2  # shares only: no overflow
     found = []
     for name, values in variables.items():
         d = _best_range(values, energy)
