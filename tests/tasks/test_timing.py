@@ -5,11 +5,13 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from cellctl.tasks import Task, TimedPath
+from cellctl.errors import ConfigError
+from cellctl.tasks import Task, TimedPath, load_task
 
 H = 1e-4  # [s] the numerical step: ten per table interval
 
@@ -148,3 +150,32 @@ def test_coarser_table_stays_close(timed_tasks: dict[str, TimedPath]) -> None:
     assert coarse.duration == pytest.approx(fine.duration, abs=1e-12)
     t = np.linspace(0.0, fine.duration, 3000)
     assert np.abs(coarse.sample(t)[0] - fine.sample(t)[0]).max() < 1e-6  # [m]
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        # Before: "zip() argument 2 is longer than argument 1".
+        ('[[stroke]]\ntype = "line"\nfrom = [0, 0]\nto = [1e-9, 0]\n', "shorter than a nanometre"),
+        ('[[stroke]]\ntype = "circle"\nradius = 1e-9\n', "shorter than a nanometre"),
+        # Before: ruckig's "maximum acceleration limit -nan"; a 1 km line took 32 s first.
+        (
+            '[[stroke]]\ntype = "line"\nfrom = [0, 0]\nto = [1e300, 0]\n',
+            "stroke line#0 reaches 1e\\+297 m .* at most 10 m",
+        ),
+        ('[[stroke]]\ntype = "line"\nfrom = [0, 0]\nto = [1e6, 0]\n', "reaches 1e\\+03 m"),
+        # Before: "Unable to allocate 72.8 TiB"; 10,000 laps took 5 GB and 23 s.
+        (
+            '[speed]\ndraw = 1e-9\n[[stroke]]\ntype = "line"\nfrom = [0, 0]\nto = [10, 0]\n',
+            "takes 1e\\+10 s at its speeds, more than 3600 s",
+        ),
+        ('[[stroke]]\ntype = "circle"\nradius = 10\nlaps = 10000\n', "more than 3600 s"),
+    ],
+)
+def test_a_task_that_cannot_be_timed_is_refused_at_once_by_name(
+    write_task: Callable[[str], Path], text: str, message: str
+) -> None:
+    start = time.monotonic()
+    with pytest.raises(ConfigError, match=message):
+        load_task(write_task(text)).timed()
+    assert time.monotonic() - start < 2.0

@@ -23,11 +23,13 @@ import numpy as np
 from numpy.typing import NDArray
 from ruckig import InputParameter, Result, Ruckig, Trajectory
 
-from cellctl.errors import CellctlError
+from cellctl.errors import CellctlError, ConfigError
 from cellctl.geometry import Array
 from cellctl.tasks._geometry import Run, hermite, task_runs
 from cellctl.tasks._task import Task
 
+MAX_EXTENT = 10.0  # [m] from the palette's origin: past any cell, a unit mistake
+MAX_DURATION = 3600.0  # [s] a task tabulated every millisecond: 3.6 M samples, ≈ 170 MB
 BUDGET = 0.9  # [-] share of the acceleration limit the timing plans with
 NORMAL_SHARE = 0.5  # [-] share of the limit left to κ·v² at cruise speed on curves
 
@@ -197,10 +199,26 @@ def time_task(task: Task, *, dt: float = 1e-3) -> TimedPath:
     """Time every run of the task and tabulate the whole trajectory every dt [s]."""
     if not dt > 0.0:
         raise ValueError(f"dt must be positive, got {dt!r}")
+    where = str(task.source) if task.source is not None else f"task {task.name!r}"
     runs = task_runs(task)
+    if not runs:
+        raise ConfigError(f"{where}: every stroke is shorter than a nanometre: nothing to draw")
+    for run in runs:  # before the timing: ruckig fails on numbers this far out, and not clearly
+        reach = float(np.max(np.abs(run.p)))
+        if reach > MAX_EXTENT:
+            name = task.strokes[run.strokes[0][1]].name
+            raise ConfigError(
+                f"{where}: stroke {name} reaches {reach:.3g} m from the palette's origin; a "
+                f"task spans at most {MAX_EXTENT:g} m (are the units right?)"
+            )
     timed = [_time_run(run, task.acceleration, task.jerk)[0] for run in runs]
     starts = np.concatenate([[0.0], np.cumsum([tr.duration for tr in timed])])
     duration = float(starts[-1])
+    if duration > MAX_DURATION:  # before tabulating it every dt
+        raise ConfigError(
+            f"{where}: the task takes {duration:.4g} s at its speeds, more than {MAX_DURATION:g} "
+            "s (a speed far too low, or too many laps?)"
+        )
     n = max(2, math.ceil(duration / dt))
     times = np.linspace(0.0, duration, n + 1)
     which = np.clip(np.searchsorted(starts, times, side="right") - 1, 0, len(runs) - 1)
