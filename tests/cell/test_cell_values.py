@@ -78,3 +78,26 @@ def test_cellctl_run_refuses_a_nonsense_duration_or_port(
         main(["run", str(CELL), "--headless", flag, value])
     assert info.value.code == 2
     assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("table", "key", "value", "message"),
+    [
+        # Before: a ConfigError traceback from inside the robot process.
+        ("robot", "name", "ro/bot", r"\[robot\]\.name='ro/bot' is not allowed"),
+        # Before: "device robot did not come up in 30 s".
+        ("robot", "name", "tracker", r"\[robot\]\.name: 'tracker' is \[tracker\]'s name too"),
+        ("robot", "tracker", "trackr", r"\[robot\]\.tracker: no device 'trackr' in the cell"),
+        ("tracker", "plotter", "xy", r"\[tracker\]\.plotter: no device 'xy' in the cell"),
+        ("robot", "depends_on", ["plotter", "cam"], r"\[robot\]\.depends_on: no device 'cam'"),
+    ],
+)
+def test_device_names_are_valid_unique_and_refer_to_devices_of_the_cell(
+    tmp_path: Path, table: str, key: str, value: Any, message: str
+) -> None:
+    path = _cell_with(tmp_path, table, key, value)
+    try:
+        with pytest.raises(ConfigError, match=message):
+            load_cell(path)
+    finally:
+        path.unlink()

@@ -286,6 +286,7 @@ def load_cell(path: str | Path) -> CellFile:
             raise ConfigError(f"{where}: {', '.join(stray)} belong to a robot; the cell has none")
         if not rigs:
             raise ConfigError(f"{where}: the cell holds no device ([robot] or a rig table)")
+    _check_device_names(arm.tables if arm is not None else {}, rigs, where)
     return CellFile(
         path=path,
         name=name,
@@ -294,6 +295,32 @@ def load_cell(path: str | Path) -> CellFile:
         arm=arm,
         rigs=rigs,
     )
+
+
+def _check_device_names(
+    arm_tables: Mapping[str, Mapping[str, Any]], rigs: Mapping[str, Mapping[str, Any]], where: str
+) -> None:
+    """Each device's name is a valid key part, no two alike (two processes on one key would
+    wait for each other's liveliness in vain), and the devices the robot and the tracker name
+    are in the cell (a typo would leave the robot waiting for a tracker that never comes)."""
+    names: dict[str, str] = {}  # name: the table that gives it
+    for kind, table in {**arm_tables, **rigs}.items():
+        name = check_part(f"{where} [{kind}].name", table.get("name", kind))
+        if name in names:
+            raise ConfigError(f"{where} [{kind}].name: {name!r} is [{names[name]}]'s name too")
+        names[name] = kind
+    if not arm_tables:
+        return
+    robot, tracker = arm_tables["robot"], arm_tables["tracker"]
+    named = [("robot", "tracker", robot.get("tracker", "tracker"))]
+    named += [("robot", "depends_on", d) for d in robot.get("depends_on", ("tracker", "plotter"))]
+    named += [("tracker", "plotter", tracker.get("plotter", "plotter"))]
+    for kind, key, device in named:
+        if device not in names:
+            raise ConfigError(
+                f"{where} [{kind}].{key}: no device {device!r} in the cell; it has "
+                f"{', '.join(sorted(names))}"
+            )
 
 
 def _flag(table: Mapping[str, Any], key: str, where: str) -> bool:
