@@ -66,6 +66,9 @@ class TrackerCalibration:
     collection: CollectionSpec | None = None  # how the stops were taken, if known
     motion_seconds: float | None = None  # [s] the collection's robot motion, if known
     source: str = ""  # what was calibrated (a cell file, a tracker), free text
+    # A digest of the simulated world the stops were taken in ("" for a real cell): a run in a
+    # world changed since (the source moved, another field) must not use it.
+    simulated_world: str = ""
     registration: Registration | None = None  # the touched marks X_BS's position came from
 
     @property
@@ -127,6 +130,7 @@ _TOP_KEYS = (
     "version",
     "frames",
     "source",
+    "simulated_world",
     "X_BS",
     "X_TR",
     "correction",
@@ -146,6 +150,7 @@ def save_calibration(cal: TrackerCalibration, path: str | Path) -> Path:
         "version": VERSION,
         "frames": FRAMES,
         "source": cal.source,
+        "simulated_world": cal.simulated_world,
         "X_BS": _frame_doc(cal.X_BS),
         "X_TR": _frame_doc(cal.X_TR),
         "correction": None if cal.correction is None else _correction_doc(cal.correction),
@@ -214,9 +219,10 @@ def load_calibration(path: str | Path) -> TrackerCalibration:
     collection = top.get("collection")
     motion = top.get("motion_seconds")
     registration = top.get("registration")
-    source = top.get("source", "")
-    if not isinstance(source, str):
-        raise ConfigError(f"{path}: source: need a string, got {source!r}")
+    source, world = top.get("source", ""), top.get("simulated_world", "")
+    for key, value in (("source", source), ("simulated_world", world)):
+        if not isinstance(value, str):
+            raise ConfigError(f"{path}: {key}: need a string, got {value!r}")
     return TrackerCalibration(
         X_BS=r.frame(r.get(top, "X_BS"), "X_BS"),
         X_TR=r.frame(r.get(top, "X_TR"), "X_TR"),
@@ -229,6 +235,7 @@ def load_calibration(path: str | Path) -> TrackerCalibration:
         motion_seconds=None if motion is None else r.number(top, "motion_seconds"),
         source=source,
         registration=None if registration is None else r.registration(registration),
+        simulated_world=world,
     )
 
 

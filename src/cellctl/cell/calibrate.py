@@ -12,6 +12,9 @@ driver, which does not exist yet.
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
+import json
 import logging
 from pathlib import Path
 from typing import Any
@@ -24,6 +27,7 @@ from cellctl.calibration import (
 )
 from cellctl.calibration.simulated import Method
 from cellctl.cell.config import CellFile
+from cellctl.devices.config import frame_to_list
 from cellctl.devices.tracker import TrackerDeviceConfig, tracker_spec
 from cellctl.errors import ConfigError
 from cellctl.robots import load_arm
@@ -51,6 +55,7 @@ def calibrate_cell(
     calibration, report = calibrate_simulated_cell(
         arm, tracker_spec(tracker), cell.X_BS, cell.X_BW, method=method, progress=progress
     )
+    calibration = dataclasses.replace(calibration, simulated_world=simulated_world(cell))
     save_calibration(calibration, target)
     logger.info(
         "calibrated (%s): X_BS to %.2f mm / %.3f deg of the truth; %.3f mm RMS left (held "
@@ -65,6 +70,20 @@ def calibrate_cell(
     return {"file": str(target), "made_now": True, **report._asdict()}
 
 
+def simulated_world(cell: CellFile) -> str:
+    """A digest of what a simulated calibration depends on: the true source pose and plotter
+    frame, the tracker's spec (its field) and the robot."""
+    tracker = cell.device_config("tracker")
+    world = {
+        "X_BS": frame_to_list(cell.X_BS),
+        "X_BW": frame_to_list(cell.X_BW),
+        "spec": tracker.get("spec", {}),
+        "sensor": tracker.get("sensor", "fastrak-sim"),
+        "robot": cell.robot,
+    }
+    return hashlib.sha256(json.dumps(world, sort_keys=True).encode()).hexdigest()[:16]
+
+
 def ensure_calibration(cell: CellFile, *, progress: bool) -> dict[str, Any]:
     """The calibration's figures; made first if the cell names a file that is not there."""
     if cell.calibration is None:
@@ -73,6 +92,13 @@ def ensure_calibration(cell: CellFile, *, progress: bool) -> dict[str, Any]:
         logger.info("no calibration at %s: calibrating the tracker first", cell.calibration)
         return calibrate_cell(cell, progress=progress)
     calibration = load_calibration(cell.calibration)
+    if calibration.simulated_world and calibration.simulated_world != simulated_world(cell):
+        logger.warning(
+            "%s was made in another simulated world (the source's pose, the plotter's frame, the "
+            "tracker's spec or the robot changed since): calibrating the tracker again",
+            cell.calibration,
+        )
+        return {**calibrate_cell(cell, progress=progress), "remade": "the world changed"}
     return {
         "file": str(cell.calibration),
         "made_now": False,
