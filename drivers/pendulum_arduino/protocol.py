@@ -24,6 +24,8 @@ pendulum's (π hanging, at `r`); the hats the EKF's estimates; setpoint the DAC 
 
 from __future__ import annotations
 
+import math
+import re
 from typing import NamedTuple
 
 from .errors import PendulumArduinoError, PendulumProtocolError
@@ -38,6 +40,8 @@ _FIELDS = (
     "thetadot_radps", "setpoint", "mode",
 )  # fmt: skip
 _INTEGER_FIELDS = {"k", "setpoint", "mode"}
+_INTEGER = re.compile(r"-?[0-9]{1,12}", re.ASCII)
+_DECIMAL = re.compile(r"-?[0-9]{1,12}(\.[0-9]{1,12})?([eE][-+]?[0-9]{1,3})?", re.ASCII)
 
 
 class LogRecord(NamedTuple):
@@ -77,12 +81,15 @@ def parse_log_line(line: str) -> LogRecord:
         raise PendulumProtocolError(line, "tag", f"{parts[0]!r} is not 'D'")
     values: dict[str, float | int] = {}
     for name, text in zip(_FIELDS[1:], parts[1:], strict=True):
-        try:
-            values[name] = int(text) if name in _INTEGER_FIELDS else float(text)
-        except ValueError:
-            raise PendulumProtocolError(line, name, f"{text!r} is not a number") from None
-        if name not in _INTEGER_FIELDS and values[name] != values[name]:
-            raise PendulumProtocolError(line, name, "is NaN")
+        # The firmware prints plain decimals; Python's own parsing would also take "inf",
+        # "nan", "1_000", spaces and non-ASCII digits, none of which the rig sends.
+        integer = name in _INTEGER_FIELDS
+        if not (_INTEGER if integer else _DECIMAL).fullmatch(text):
+            kind = "an integer" if integer else "a decimal number"
+            raise PendulumProtocolError(line, name, f"{text!r} is not {kind}")
+        values[name] = int(text) if integer else float(text)
+        if not math.isfinite(values[name]):  # 1e999: digits past the float range
+            raise PendulumProtocolError(line, name, f"{text!r} is out of range")
     if values["mode"] not in (0, 1, 2):
         raise PendulumProtocolError(line, "mode", f"{values['mode']} is not 0, 1 or 2")
     return LogRecord(

@@ -10,6 +10,8 @@ from drivers import serial_tty
 
 from .errors import PendulumArduinoError
 
+MAX_LINE = 256  # [bytes] a log line is about 80; longer without an LF is garbage
+
 
 class LinePort:
     def __init__(self, path: str, baud: int) -> None:
@@ -59,6 +61,9 @@ class LinePort:
             raw = bytes(self._buffer[:end]).rstrip(b"\r")
             del self._buffer[: end + 1]
             lines.append(raw.decode("ascii", "replace"))
+        if len(self._buffer) > MAX_LINE:  # no LF: not the rig's; the driver rejects it by name
+            lines.append(bytes(self._buffer[:40]).decode("ascii", "replace") + "…")
+            self._buffer.clear()
         return lines
 
     def close(self) -> None:

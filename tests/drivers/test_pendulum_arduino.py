@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import os
 import time
 from collections.abc import Iterator
 
@@ -124,3 +125,55 @@ def test_the_shared_tty_helper_is_no_driver_and_a_bad_baud_is_refused(
         load_driver("serial_tty")
     with pytest.raises(PendulumArduinoError, match="no termios speed for 1234 baud; choose one"):
         PendulumArduinoDriver(emulator.port, baud=1234)
+
+
+@pytest.mark.parametrize(
+    ("field_text", "field"),
+    [
+        ("inf", "x_mm"),  # before: x = inf, accepted
+        ("-Infinity", "x_mm"),
+        ("1e999", "x_mm"),  # digits past the float range
+        ("nan", "x_mm"),
+        ("1_000", "x_mm"),  # Python's literal syntax, not the firmware's
+        ("١٢.٣", "x_mm"),  # non-ASCII digits
+        (" 400.0", "x_mm"),
+    ],
+)
+def test_a_number_the_firmware_never_prints_is_refused_by_field(
+    field_text: str, field: str
+) -> None:
+    line = f"D,1,5.0,{field_text},3.14000,100.000,3.14000,0.0000,0.0000,10,1"
+    with pytest.raises(PendulumProtocolError, match=rf"{field}: "):
+        parse_log_line(line)
+
+
+def test_an_integer_field_takes_no_python_literal() -> None:
+    with pytest.raises(PendulumProtocolError, match="k: '1_000' is not an integer"):
+        parse_log_line("D,1_000,5.0,400.000,3.14000,100.000,3.14000,0.0000,0.0000,10,1")
+
+
+def test_a_port_that_never_sends_an_lf_does_not_grow_without_bound() -> None:
+    """Before, the line buffer grew with every byte; now past MAX_LINE the bytes come back as
+    one line the driver rejects as malformed, and the buffer starts again."""
+    from drivers.pendulum_arduino.serial_port import MAX_LINE, LinePort
+
+    master, slave = os.openpty()
+    try:
+        port = LinePort(os.ttyname(slave), 115200)
+        os.write(master, b"x" * (4 * MAX_LINE))
+        lines: list[str] = []
+        deadline = time.monotonic() + 5.0
+        while not lines and time.monotonic() < deadline:
+            lines += port.read_lines(0.05)
+        assert lines and lines[0].startswith("xxxx") and lines[0].endswith("…")
+        with pytest.raises(PendulumProtocolError):
+            parse_log_line(lines[0])
+        os.write(master, b"D,ok\r\n")
+        more: list[str] = []
+        while "D,ok" not in more and time.monotonic() < deadline:
+            more += port.read_lines(0.05)
+        assert "D,ok" in more  # the port reads on, from a clean buffer
+        port.close()
+    finally:
+        os.close(master)
+        os.close(slave)
