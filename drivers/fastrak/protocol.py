@@ -139,7 +139,8 @@ RECORD_BYTES = RECORD_LENGTH + 2  # 47 bytes on the wire
 DATA_RECORD = "0"
 SYSTEM_RECORD = "2"
 
-_FIELD = re.compile(r" *[+-]? *\d{0,3}\.\d{2}")
+_FIELD = re.compile(r" *[+-]? *\d{0,3}\.\d{2}", re.ASCII)  # ASCII: \d is no Arabic digit
+_HEX3 = re.compile(r"[0-9A-Fa-f]{3}")  # int(…, 16) would take " 3F", "0x3", "-3F", "3_F"
 _ANGLE_LIMITS = {"azimuth": 180.0, "elevation": 90.0, "roll": 180.0}  # [deg] |angle| ≤ limit
 
 
@@ -248,7 +249,13 @@ def strip_line(line: bytes | str) -> str:
             raise FastrakProtocolError(
                 shown, "encoding", f"byte 0x{raw[e.start]:02x} at column {e.start + 1} is not ASCII"
             ) from None
-    return line.rstrip("\r\n")
+    text = line.rstrip("\r\n")
+    column = next((i for i, c in enumerate(text) if not c.isascii()), None)
+    if column is not None:
+        raise FastrakProtocolError(
+            text, "encoding", f"{text[column]!r} at column {column + 1} is not ASCII"
+        )
+    return text
 
 
 def parse_field(line: str, index: int) -> float:
@@ -356,12 +363,9 @@ def parse_status_record(line: bytes | str) -> FastrakStatus:
         raise FastrakProtocolError(text, "record type", "not a status record ('2', station, 'S')")
     if text[1] not in "1234":
         raise FastrakProtocolError(text, "station", f"{text[1]!r} is not one of 1–4")
-    try:
-        flags = StatusFlags(int(text[3:6], 16))
-    except ValueError:
-        raise FastrakProtocolError(
-            text, "flags", f"columns 4–6 {text[3:6]!r} are not hexadecimal"
-        ) from None
+    if not _HEX3.fullmatch(text[3:6]):
+        raise FastrakProtocolError(text, "flags", f"columns 4–6 {text[3:6]!r} are not hexadecimal")
+    flags = StatusFlags(int(text[3:6], 16))
     return FastrakStatus(station=int(text[1]), flags=flags, bit_error=text[6:9])
 
 

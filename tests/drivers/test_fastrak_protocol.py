@@ -191,6 +191,15 @@ def test_non_ascii_byte_is_reported_with_its_column() -> None:
     assert "0xb5 at column 11" in str(info.value)
 
 
+@pytest.mark.parametrize("digits", ["١٢.٣٤", "１２.３４"])  # Arabic-Indic, full-width
+def test_a_text_line_with_non_ascii_digits_is_refused_with_its_column(digits: str) -> None:
+    """A line given as text: before, the fields' \\d took any Unicode digit (12.34)."""
+    line = CANONICAL[:3] + digits.rjust(7) + CANONICAL[10:]
+    with pytest.raises(FastrakProtocolError) as info:
+        parse_record(line, units=Units.INCHES, stamp=0.0)
+    assert info.value.field == "encoding" and "is not ASCII" in str(info.value)
+
+
 def test_non_finite_stamp_is_refused() -> None:
     with pytest.raises(CellctlError, match="stamp"):
         parse_record(CANONICAL, units=Units.INCHES, stamp=math.nan)
@@ -351,6 +360,11 @@ def test_status_record_round_trip_and_errors() -> None:
     assert info.value.field == "flags"
     with pytest.raises(FastrakProtocolError):
         parse_status_record(CANONICAL)
+    # int(…, 16) took these; "-3F" became BINARY | 960, reported as "not ASCII".
+    for flags_text in (" 3F", "0x3", "3_F", "-3F", "+3F"):
+        with pytest.raises(FastrakProtocolError, match="not hexadecimal") as info:
+            parse_status_record(f"21S{flags_text}   ")
+        assert info.value.field == "flags"
 
 
 def test_error_records() -> None:
