@@ -172,6 +172,32 @@ MALFORMED = [
     ("unknown-link-key", _set(("joint", 0, "link", "colour"), "red"), r"joint\[0\]\.link\.colour"),
     ("unknown-column-key", _set(("base_column", "radious"), 0.1), r"base_column\.radious"),
     ("unknown-top-key", _prepend("colour", "red"), r"'colour': unknown key"),
+    # Friction and inertia were checked only when a plant was built (a demo), not on reading.
+    (
+        "misspelt-friction-kind",
+        _set(("joint", 0, "friction"), [{"kind": "viscuos", "b": 0.4}]),
+        r"joint\[0\]\.friction\[0\]",
+    ),
+    (
+        "negative-viscous",
+        _set(("joint", 1, "friction"), [{"kind": "viscous", "b": -0.4}]),
+        r"joint\[1\]\.friction\[0\]",
+    ),
+    (
+        "not-a-joint-friction",
+        _set(("joint", 2, "friction"), [{"kind": "gravity", "mgl": 1.0}]),
+        r"joint\[2\]\.friction\[0\]: 'gravity' is no joint friction",
+    ),
+    (
+        "inertia-breaks-triangle-inequality",
+        _set(("joint", 0, "link", "inertia"), [0.020, 0.001, 100.0, 0.0, 0.0, 0.0]),
+        r"joint\[0\]\.link\.inertia.*triangle inequality",
+    ),
+    (
+        "inertia-not-semidefinite",
+        _set(("joint", 3, "link", "inertia"), [0.01, 0.01, 0.01, 0.05, 0.0, 0.0]),
+        r"joint\[3\]\.link\.inertia.*positive semidefinite",
+    ),
     # Two joints of one name would make a URDF with two joints of that name.
     ("duplicate-joint-name", _set(("joint", 1, "name"), "waist"), r"joint\[1\]\.name.*joint\[0\]"),
 ]

@@ -26,6 +26,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from cellctl.errors import ConfigError
 from cellctl.tomlfile import read_toml
 
@@ -221,6 +223,38 @@ def _visual(source: str, table: Any, where: str, m: float, rad: float) -> Visual
     return Visual(mesh, scale, xyz, rpy, color)  # type: ignore[arg-type]
 
 
+def _check_friction(tables: list[dict[str, Any]], where: str) -> None:
+    """Each friction table is an effect the joints' friction bank takes, with valid parameters
+    (checked here, when the file is read: before, only a plant built from it refused them)."""
+    from cellctl.effects import BANK_KINDS, effect_from_dict
+
+    for k, table in enumerate(tables):
+        effect = effect_from_dict(dict(table), f"{where}[{k}]")
+        if effect.kind not in BANK_KINDS:
+            raise ConfigError(
+                f"{where}[{k}]: {effect.kind!r} is no joint friction; one of "
+                f"{', '.join(sorted(BANK_KINDS))}"
+            )
+
+
+def _unphysical_inertia(inertia: tuple[float, ...]) -> str:
+    """Why the inertia about the centre of mass cannot be a body's, or "": its principal
+    moments must be ≥ 0 and each at most the sum of the other two (the triangle inequality:
+    a body's mass lies at distances from all three axes)."""
+    ixx, iyy, izz, ixy, ixz, iyz = inertia
+    tensor = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+    moments = np.linalg.eigvalsh(tensor)
+    slack = 1e-9 * max(float(np.max(np.abs(moments))), 1e-12)
+    if moments[0] < -slack:
+        return f"not positive semidefinite (principal moments {np.round(moments, 6).tolist()})"
+    if moments[2] > moments[0] + moments[1] + slack:
+        return (
+            f"principal moments {np.round(moments, 6).tolist()} break the triangle inequality "
+            "(the largest is more than the other two together): no body has them"
+        )
+    return ""
+
+
 def _joint(source: str, table: Mapping[str, Any], i: int, m: float, rad: float) -> JointSpec:
     """One [[joint]]; lengths (DH, centre of mass) scale by m, angles by rad, to SI."""
     r = _Reader(source, table, f"joint[{i}]")
@@ -239,12 +273,16 @@ def _joint(source: str, table: Mapping[str, Any], i: int, m: float, rad: float) 
         raise r.fail(
             "friction", "expected a list of effect tables like { kind = 'viscous', b = 0.4 }"
         )
+    _check_friction(friction, f"{source}: joint[{i}].friction")
     link_table = r.table_of("link")
     lr = _Reader(source, link_table, f"joint[{i}].link")
     lr.known_keys(_LINK_KEYS)
     inertia = tuple(m * m * x for x in lr.vector("inertia", 6))  # [kg·m²]: length squared
     if min(inertia[:3]) < 0:
         raise lr.fail("inertia", "principal moments Ixx, Iyy, Izz must be ≥ 0")
+    why = _unphysical_inertia(inertia)
+    if why:
+        raise lr.fail("inertia", why)
     link = LinkInertial(
         mass=lr.number("mass", positive=True),
         com=tuple(m * c for c in lr.vector("com", 3)),  # type: ignore[arg-type]
