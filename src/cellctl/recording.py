@@ -356,7 +356,8 @@ def _records(path: Path, topics: Iterable[str] | None = None) -> Iterator[_Recor
         except ConfigError:
             raise
         except Exception as exc:  # the mcap reader's own errors: a foreign or corrupt file
-            raise ConfigError(f"{path}: not a readable MCAP recording: {exc}") from exc
+            detail = str(exc) or type(exc).__name__  # an empty file's EndOfFile says nothing
+            raise ConfigError(f"{path}: not a readable MCAP recording: {detail}") from exc
 
 
 def _by_chunk(

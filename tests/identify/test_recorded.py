@@ -57,6 +57,10 @@ def test_a_foreign_or_truncated_file_is_a_clear_error(tmp_path: Path) -> None:
     bad.write_bytes(b"not an mcap file at all")
     with pytest.raises(ConfigError, match=r"bad\.mcap"):
         list(read_messages(bad))
+    empty = tmp_path / "empty.mcap"
+    empty.write_bytes(b"")
+    with pytest.raises(ConfigError, match=r"empty\.mcap: not a readable MCAP recording: \w+"):
+        list(read_messages(empty))  # before, nothing after the colon
 
 
 def test_the_demo_recording_gives_each_joint_as_a_run(tmp_path: Path) -> None:
@@ -66,7 +70,7 @@ def test_the_demo_recording_gives_each_joint_as_a_run(tmp_path: Path) -> None:
     assert len(run) == 1200 and run.dt == pytest.approx(1e-3)
     first = next(read_messages(path)).data
     assert run.q[0] == first["q"][1] and run.u[0] == first["tau"][1]
-    with pytest.raises(ConfigError, match="joint 6"):
+    with pytest.raises(ConfigError, match=r"robot has 5 joints \(j1 to j5\)"):
         run_from_recording(path, "robot.j6")
     with pytest.raises(ConfigError, match="no joints stream of device 'plotter'"):
         run_from_recording(path, "plotter.j1")

@@ -25,6 +25,11 @@ def run_from_recording(path: str | Path, axis: str) -> Run:
         )
     t, u, q = [], [], []
     for m in read_messages(path, {wanted[0]}):
+        joints = m.data.get("q") if isinstance(m.data, dict) else None
+        if isinstance(joints, list) and index >= len(joints):
+            raise ConfigError(
+                f"--axis {axis!r}: {device} has {len(joints)} joints (j1 to j{len(joints)})"
+            )
         try:
             t.append(float(m.data["stamp"]))
             u.append(float(m.data["tau"][index]))
