@@ -112,6 +112,14 @@ def test_a_missing_column_is_named_with_the_header_line(tmp_path: Path) -> None:
     assert "'q'" in message and "coordinate" in message and "position" in message
 
 
+def test_a_column_named_twice_is_refused(tmp_path: Path) -> None:
+    """Before, the first of the two was used without a word."""
+    rows = [r + ["0.5"] for r in _rows()]
+    path = _write(tmp_path / "r.csv", rows, header="t,u,q,q")
+    message = _error(path)
+    assert _line(message) == 2 and "names q twice" in message
+
+
 def test_a_missing_time_column_is_named(tmp_path: Path) -> None:
     path = _write(tmp_path / "r.csv", _rows(), header="time,u,q")
     message = _error(path)

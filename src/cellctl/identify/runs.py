@@ -61,6 +61,9 @@ def load_run(path: str | Path, input_column: str, coordinate_column: str) -> Run
     if first == len(lines):
         raise ConfigError(f"{path}: no header row (only comments or blank lines)")
     header = [h.strip() for h in next(csv.reader([lines[first]]))]
+    repeated = sorted({h for h in header if header.count(h) > 1})
+    if repeated:  # which of two columns of one name is meant cannot be told
+        raise ConfigError(f"{path}:{first + 1}: the header names {', '.join(repeated)} twice")
     columns = {"t": "t", "input": input_column, "coordinate": coordinate_column}
     index = {}
     for role, name in columns.items():
