@@ -114,7 +114,7 @@ def test_a_missing_column_is_named_with_the_header_line(tmp_path: Path) -> None:
 
 def test_a_column_named_twice_is_refused(tmp_path: Path) -> None:
     """Before, the first of the two was used without a word."""
-    rows = [r + ["0.5"] for r in _rows()]
+    rows = [[*r, "0.5"] for r in _rows()]
     path = _write(tmp_path / "r.csv", rows, header="t,u,q,q")
     message = _error(path)
     assert _line(message) == 2 and "names q twice" in message
