@@ -46,6 +46,12 @@ def _cell_with(tmp_path: Path, table: str, key: str, value: Any) -> Path:
         ("cell", "compare_uncorrected", "no", r"\[cell\]\.compare_uncorrected: 'no' is not"),
         ("cell", "duration", True, r"\[cell\]\.duration: True is not a positive time"),
         ("bus", "port", True, r"\[bus\]\.port: True is not a port number"),
+        # Before: Zenoh's own error, with a Rust source path, naming no key.
+        ("bus", "host", 12, r"\[bus\]\.host: 12 is not an IP address or a host name"),
+        ("bus", "host", "not a host!", r"\[bus\]\.host: 'not a host!' is not an IP"),
+        # Before: "endpoint 't' is not …", the string taken letter by letter.
+        ("bus", "connect", "tcp/127.0.0.1:7447", r"\[bus\]\.connect: .* not a list"),
+        ("cell", "task", 5, r"\[cell\]\.task: 5 is not a file name"),  # was read as "5"
     ],
 )
 def test_a_value_of_the_wrong_type_is_refused_naming_file_and_key(

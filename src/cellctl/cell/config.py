@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import importlib
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -240,6 +241,9 @@ def _robot_file(robot: dict[str, Any], path: Path) -> dict[str, Any]:
     return {**robot, "robot": name}
 
 
+_HOST = re.compile(r"[A-Za-z0-9]([A-Za-z0-9.-]{0,252})|\[?[0-9A-Fa-f:.]+\]?", re.ASCII)
+
+
 def _mesh(bus: Mapping[str, Any], where: str) -> MeshPlan:
     refuse_unknown(bus, {"mode", "host", "port", "connect"}, where)
     mode = bus.get("mode", "peer")
@@ -248,12 +252,17 @@ def _mesh(bus: Mapping[str, Any], where: str) -> MeshPlan:
         raise ConfigError(f"{where}.mode: {mode!r} is not 'peer' or 'client'")
     if isinstance(port, bool) or not isinstance(port, int) or not 1 <= port <= 65000:
         raise ConfigError(f"{where}.port: {port!r} is not a port number")
-    connect = tuple(bus.get("connect", ()))
+    host, connect = bus.get("host", LOOPBACK), bus.get("connect", [])
+    if not isinstance(host, str) or not _HOST.fullmatch(host):
+        raise ConfigError(f"{where}.host: {host!r} is not an IP address or a host name")
+    if not isinstance(connect, list) or not all(isinstance(e, str) for e in connect):
+        raise ConfigError(f"{where}.connect: {connect!r} is not a list of endpoints")
+    connect = tuple(connect)
     if mode == "client" and not connect:
         raise ConfigError(f"{where}.connect: client mode needs the router's endpoint")
     if connect:
         BusConfig(mode=mode, connect=connect)  # validates the endpoints
-    return MeshPlan(mode, str(bus.get("host", LOOPBACK)), port, connect)
+    return MeshPlan(mode, host, port, connect)
 
 
 def load_cell(path: str | Path) -> CellFile:
@@ -334,10 +343,11 @@ def _arm(data: Mapping[str, Any], cell: Mapping[str, Any], path: Path) -> ArmCel
     where = str(path)
     if "task" not in cell:
         raise ConfigError(f"{where} [cell].task: a cell with a robot needs a task file")
-    task = (path.parent / str(cell["task"])).resolve()
-    calibration = (
-        (path.parent / str(cell["calibration"])).resolve() if "calibration" in cell else None
-    )
+    for key in ("task", "calibration"):
+        if key in cell and not (isinstance(cell[key], str) and cell[key]):
+            raise ConfigError(f"{where} [cell].{key}: {cell[key]!r} is not a file name")
+    task = (path.parent / cell["task"]).resolve()
+    calibration = (path.parent / cell["calibration"]).resolve() if "calibration" in cell else None
     world = _table(data, "world", where)
     frames = {
         n: frame_from_mapping(world[n], f"{where} [world].{n}") if n in world else None
