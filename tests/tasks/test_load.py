@@ -169,6 +169,10 @@ LINE = '[[stroke]]\ntype = "line"\nfrom = [0, 0]\nto = [10, 0]\n'
         ('[[stroke]]\ntype = "spiral"\n', r"stroke\[0\]\.type: is 'spiral'; valid: 'line'"),
         ("[[stroke]]\nfrom = [0, 0]\n", r"stroke\[0\]\.type: is required"),
         ('[[stroke]]\ntype = "line"\nfrom = [0, 0]\n', r"stroke\[0\] \(line\)\.to: is required"),
+        (  # before: "radius: is required" alone, though the cause is in the file
+            '[[stroke]]\ntype = "circle"\nradious = 6\n',
+            r"stroke\[0\] \(circle\)\.radius: is required \(is 'radious' a misspelling of it\?\)",
+        ),
         (
             '[[stroke]]\ntype = "line"\nfrom = [0, 0]\nto = [1, 2, 3]\n',
             r"stroke\[0\] \(line\)\.to: must be \[x, y\]",

@@ -5,6 +5,7 @@ The schema is documented in the package docstring and docs/tasks.md.
 
 from __future__ import annotations
 
+import difflib
 import itertools
 import math
 from collections.abc import Callable
@@ -42,7 +43,10 @@ class _Table:
     def _get(self, key: str, required: bool) -> Any:
         self.used.add(key)
         if key not in self.data and required:
-            self.fail(key, "is required")
+            unread = [k for k in self.data if k not in self.used]
+            near = difflib.get_close_matches(key, unread, n=1)
+            hint = f" (is {near[0]!r} a misspelling of it?)" if near else ""
+            self.fail(key, f"is required{hint}")
         return self.data.get(key)
 
     def number(self, key: str, default: float | None = None, *, positive: bool = False) -> float:
