@@ -23,6 +23,8 @@ from cellctl.tomlfile import read_toml
 
 UNITS = {"mm": 1e-3, "m": 1.0}  # [m] per file length unit
 DIRECTIONS = ("ccw", "cw")
+MAX_EXTENT = 10.0  # [m] from the palette's origin: past any cell, a unit mistake
+_PROBES = np.linspace(0.0, 1.0, 9)  # curve parameters a stroke's extent is checked at
 JOIN_TOL = 1e-6  # [m] a joined stroke must start this close to where the previous one ended
 
 
@@ -257,6 +259,13 @@ def parse_task(data: dict[str, Any], file: Path) -> Task:
     strokes: list[Stroke] = []
     for i, item in enumerate(raw):
         new, joined = _stroke(item, file, i, k)
+        for stroke in new:  # before any length is taken: ruckig and norms fail this far out
+            reach = max(float(np.max(np.abs(c.point(_PROBES)))) for c in stroke.curves)
+            if not reach <= MAX_EXTENT:
+                raise ConfigError(
+                    f"{file}: stroke {stroke.name} reaches {reach:.3g} m from the palette's "
+                    f"origin; a task spans at most {MAX_EXTENT:g} m (are the units right?)"
+                )
         if joined:
             where = f"{file}: stroke[{i}].continue"
             if not strokes:

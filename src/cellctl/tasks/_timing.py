@@ -28,7 +28,6 @@ from cellctl.geometry import Array
 from cellctl.tasks._geometry import Run, hermite, task_runs
 from cellctl.tasks._task import Task
 
-MAX_EXTENT = 10.0  # [m] from the palette's origin: past any cell, a unit mistake
 MAX_DURATION = 3600.0  # [s] a task tabulated every millisecond: 3.6 M samples, ≈ 170 MB
 BUDGET = 0.9  # [-] share of the acceleration limit the timing plans with
 NORMAL_SHARE = 0.5  # [-] share of the limit left to κ·v² at cruise speed on curves
@@ -203,14 +202,6 @@ def time_task(task: Task, *, dt: float = 1e-3) -> TimedPath:
     runs = task_runs(task)
     if not runs:
         raise ConfigError(f"{where}: every stroke is shorter than a nanometre: nothing to draw")
-    for run in runs:  # before the timing: ruckig fails on numbers this far out, and not clearly
-        reach = float(np.max(np.abs(run.p)))
-        if reach > MAX_EXTENT:
-            name = task.strokes[run.strokes[0][1]].name
-            raise ConfigError(
-                f"{where}: stroke {name} reaches {reach:.3g} m from the palette's origin; a "
-                f"task spans at most {MAX_EXTENT:g} m (are the units right?)"
-            )
     timed = [_time_run(run, task.acceleration, task.jerk)[0] for run in runs]
     starts = np.concatenate([[0.0], np.cumsum([tr.duration for tr in timed])])
     duration = float(starts[-1])
