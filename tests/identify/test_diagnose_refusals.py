@@ -146,20 +146,31 @@ def test_a_run_that_is_not_utf8_is_refused_naming_the_line(
     _expect_refusal(argv, capsys, f"{latin}:1: not UTF-8 text")
 
 
-def test_an_output_without_its_directory_is_refused_before_the_work(
+def test_an_output_that_cannot_be_written_is_refused_before_the_work(
     model_file: Path, run_csv: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    missing = tmp_path / "no-such-dir" / "fixed.toml"
+    """Before, a FileNotFoundError after the whole diagnosis had run."""
+    (tmp_path / "f").touch()
+    blocked = tmp_path / "f" / "fixed.toml"  # under a file: no folder can be made there
     argv = [
         str(model_file),
         str(run_csv),
         "--json",
         str(tmp_path / "r.json"),
         "--out",
-        str(missing),
+        str(blocked),
     ]
-    _expect_refusal(argv, capsys, f"--out {missing}: no directory")
+    _expect_refusal(argv, capsys, f"--out {blocked}: {tmp_path / 'f'} is a file, not a folder")
     assert not (tmp_path / "r.json").exists()
+
+
+def test_outputs_in_folders_yet_to_be_made_are_written(
+    model_file: Path, run_csv: Path, tmp_path: Path
+) -> None:
+    report, fixed = tmp_path / "new" / "r.json", tmp_path / "other" / "fixed.toml"
+    argv = ["model", "diagnose", str(model_file), str(run_csv), "--json", str(report)]
+    assert main([*argv, "--out", str(fixed)]) == 0
+    assert report.is_file() and fixed.is_file()
 
 
 def test_a_missing_recording_is_refused_by_name(

@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from cellctl.cli.outputs import check_output
 from cellctl.effects import load_axis_model
 from cellctl.errors import ConfigError
 from cellctl.identify.diagnose import DiagnoseOptions, diagnose
@@ -39,9 +40,9 @@ def register(sub: Any) -> None:
 
 
 def _diagnose(args: argparse.Namespace) -> int:
-    for option, path in (("--json", args.json), ("--out", args.out), ("--plot", args.plot)):
-        if path is not None and not path.parent.is_dir():
-            raise ConfigError(f"{option} {path}: no directory {path.parent} to write it in")
+    outputs = {"--json": args.json, "--out": args.out, "--plot": args.plot}
+    for option, path in outputs.items():
+        check_output(path, option)
     model = load_axis_model(args.model)
     runs = [load_run(p, model.input, model.coordinate) for p in args.runs]
     if args.recording and not args.axis:
@@ -58,6 +59,9 @@ def _diagnose(args: argparse.Namespace) -> int:
         "samples": sum(len(r) for r in runs),
         "seconds": time.perf_counter() - start,
     }
+    for path in outputs.values():
+        if path is not None:
+            path.parent.mkdir(parents=True, exist_ok=True)
     # allow_nan=False: the contract's JSON is strict; a NaN here is a bug to surface, not write
     args.json.write_text(json.dumps(report, indent=2, allow_nan=False) + "\n", encoding="utf-8")
     if args.out:

@@ -21,7 +21,6 @@ import signal
 import sys
 import threading
 import time
-import tomllib
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -29,6 +28,7 @@ from tqdm import tqdm
 
 from cellctl.cli.outputs import check_output
 from cellctl.errors import ConfigError
+from cellctl.tomlfile import read_toml
 
 if TYPE_CHECKING:
     import viser
@@ -146,8 +146,8 @@ _PROCESS_ONLY = ("view", "duration", "task", "port", "throws", "throw", "compare
 def _study_of(path: Path) -> str | None:
     """The in-process study a cell file names in [cell].study, or None (a cell of devices)."""
     try:
-        data = tomllib.loads(path.read_text())
-    except (OSError, ValueError):  # unreadable, not UTF-8 (or with a BOM), not TOML
+        _, data = read_toml(path, "cell file")
+    except ConfigError:
         return None  # load_cell names the problem
     cell = data.get("cell", {})
     study = cell.get("study") if isinstance(cell, dict) else None

@@ -62,7 +62,7 @@ def _best_range(values: Array, energy: Array) -> Disagreement | None:
 
 
 def locate(residual: Array, variables: dict[str, Array], top: int = 3) -> list[Disagreement]:
-    """The `top` variables where the squared residual concentrates most, best first. None
+    """The `top` variables where the squared residual concentrates most, best first; none
     when the residual is not finite everywhere (a model whose terms overflow): shares of an
     infinite total say nothing."""
     if not np.all(np.isfinite(residual)):

@@ -315,9 +315,7 @@ def parse_description(data: Mapping[str, Any], source: str) -> ArmDescription:
     m = r.choice("length_unit", LENGTH_UNITS, "m")
     rad = r.choice("angle_unit", ANGLE_UNITS, "rad")
     rows = data.get("joint")
-    if not isinstance(rows, list) or not rows:
-        raise r.fail("joint", "expected one [[joint]] table per joint")
-    if not all(isinstance(row, dict) for row in rows):
+    if not isinstance(rows, list) or not rows or not all(isinstance(row, dict) for row in rows):
         raise r.fail("joint", "expected one [[joint]] table per joint")
     joints = tuple(_joint(source, row, i, m, rad) for i, row in enumerate(rows))
     names = [j.name for j in joints]
