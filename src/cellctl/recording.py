@@ -16,7 +16,8 @@ Two ways to write:
 The writer is safe to feed from several threads (Zenoh callbacks) and against a crash: messages
 go into compressed chunks that reach the file when they fill (`chunk_size`) or every
 `flush_interval_s`, so a killed recorder loses at most the last interval. The readers recover
-what a truncated file holds (with a logged warning) instead of refusing all of it.
+what a truncated file holds, and skip a damaged chunk of a whole one (each with a logged
+warning), instead of refusing all of it.
 """
 
 from __future__ import annotations
