@@ -198,3 +198,37 @@ def test_sampling_meets_the_chord_tolerance() -> None:
     sag = 0.03 - np.hypot(mid[:, 0], mid[:, 1])
     assert sag.max() <= tol and sag.max() > tol / 20  # within tolerance, not wastefully dense
     assert s.s[-1] == pytest.approx(2 * math.pi * 0.03, rel=1e-12)
+
+
+def test_a_cubic_is_cut_where_it_turns_back_and_only_there() -> None:
+    out_and_back = Cubic((0.0, 0.0), (10.0, 0.0), (10.0, 0.0), (0.0, 0.0))  # C 10 0 10 0 0 0
+    first, second = out_and_back.split_at_cusps()
+    u = np.linspace(0.0, 1.0, 201)
+    whole = out_and_back.point(u)
+    np.testing.assert_allclose(
+        np.vstack([first.point(u), second.point(u)]),
+        np.vstack([out_and_back.point(u / 2), out_and_back.point(0.5 + u / 2)]),
+        atol=1e-12,
+    )  # the same curve, cut at u = 0.5
+    assert first.p1 == second.p0 == pytest.approx((7.5, 0.0))  # at the tip, 7.5 out
+    assert whole[:, 0].max() == pytest.approx(7.5)
+    vertical = Cubic((0.0, 0.0), (0.0, 10.0), (0.0, 10.0), (0.0, 0.0))  # x' is 0 throughout
+    assert len(vertical.split_at_cusps()) == 2
+    # A pause on the way (the derivative vanishes, the direction goes on) and smooth curves
+    # stay whole.
+    assert len(Cubic((0.0, 0.0), (30.0, 0.0), (0.0, 0.0), (30.0, 0.0)).split_at_cusps()) == 1
+    assert len(Cubic((0.0, 0.0), (10.0, 10.0), (20.0, 10.0), (30.0, 0.0)).split_at_cusps()) == 1
+
+
+def test_an_svg_cusp_stops_the_pen_instead_of_slowing_the_whole_curve(
+    load_text: Callable[[str], Task], tmp_path: Path
+) -> None:
+    """Before, the cusp's unbounded curvature set the whole stroke's speed: 710 s for 20 mm."""
+    (tmp_path / "cusp.svg").write_text(
+        '<svg xmlns="http://www.w3.org/2000/svg"><path d="M0 0 C 10 0 10 0 0 0"/></svg>'
+    )
+    path = load_text('[[stroke]]\ntype = "svg"\nfile = "cusp.svg"\n').timed()
+    assert path.duration < 5.0
+    drawn = np.vstack(path.pen_down_strokes(spacing=1e-4))
+    assert drawn[:, 0].max() == pytest.approx(7.5e-3, abs=5e-5)  # to the tip and back
+    assert np.abs(drawn[:, 1]).max() < 1e-9

@@ -140,6 +140,59 @@ class Cubic:
     def transformed(self, M: Array, b: Array) -> Cubic:
         return Cubic(*(_affine(M, b, p) for p in (self.p0, self.c1, self.c2, self.p1)))
 
+    def split_at_cusps(self) -> list[Cubic]:
+        """The curve cut where it stops and turns back (its derivative vanishes inside it, as
+        in C 10 0 10 0 0 0): each cusp becomes a corner between two pieces, where the timing
+        stops the pen, instead of a point of unbounded curvature that slowed the whole curve
+        (a 20 mm out-and-back took 710 s)."""
+        P = self._ctrl()
+        d0, d1, d2 = P[1] - P[0], P[2] - P[1], P[3] - P[2]
+        a, b, c = d0 - 2 * d1 + d2, 2 * (d1 - d0), d0  # B'(u) / 3 = a·u² + b·u + c
+        size = float(np.ptp(P, axis=0).max())
+        # A cusp zeroes both components: look where either does (a vertical curve's x' is 0).
+        roots = {u for k in (0, 1) for u in _quadratic_roots(float(a[k]), float(b[k]), float(c[k]))}
+        cusps = sorted(u for u in roots if 1e-6 < u < 1.0 - 1e-6 and self._turns_back(u, size))
+        pieces: list[Cubic] = []
+        rest, start = self, 0.0
+        for u in cusps:
+            head, rest = rest._split((u - start) / (1.0 - start))
+            pieces.append(head)
+            start = u
+        return [*pieces, rest]
+
+    def _turns_back(self, u: float, size: float) -> bool:
+        """Whether the curve stops at u and leaves against the way it came (a stop on the way,
+        as in C 30 0 0 0 30 0, goes on forward: nothing to cut)."""
+        if float(np.linalg.norm(self.derivative(np.array([u]))[0])) > CUSP_SPEED * size:
+            return False
+        h = min(1e-3, u, 1.0 - u) / 2.0
+        before, after = self.derivative(np.array([u - h, u + h]))
+        return float(before @ after) < 0.0
+
+    def _split(self, u: float) -> tuple[Cubic, Cubic]:
+        """De Casteljau at u: the two cubics before and after it."""
+        p0, c1, c2, p1 = self._ctrl()
+        q0, q1, q2 = p0 + u * (c1 - p0), c1 + u * (c2 - c1), c2 + u * (p1 - c2)
+        r0, r1 = q0 + u * (q1 - q0), q1 + u * (q2 - q1)
+        s = r0 + u * (r1 - r0)
+        return Cubic(_vec(p0), _vec(q0), _vec(r0), _vec(s)), Cubic(
+            _vec(s), _vec(r1), _vec(q2), _vec(p1)
+        )
+
+
+CUSP_SPEED = 1e-6  # |B'(u)| below this × the control polygon's size: the curve stops there
+
+
+def _quadratic_roots(a: float, b: float, c: float) -> list[float]:
+    """The real roots of a·u² + b·u + c (of b·u + c when a is 0; none when all vanish)."""
+    if abs(a) < 1e-300:
+        return [-c / b] if abs(b) > 1e-300 else []
+    disc = b * b - 4.0 * a * c
+    if disc < 0.0:
+        return []
+    root = math.sqrt(disc)
+    return [(-b - root) / (2.0 * a), (-b + root) / (2.0 * a)]
+
 
 def quadratic(p0: Array, q: Array, p1: Array) -> Cubic:
     """The quadratic Bézier p0, q, p1 as the identical cubic."""

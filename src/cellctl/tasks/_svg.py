@@ -196,7 +196,7 @@ def parse_path(d: str) -> list[list[Curve]]:
                 sweep=args[4] > 0,
             )
         if curve is not None and not _degenerate(curve):
-            current.append(curve)
+            current.extend(curve.split_at_cusps() if isinstance(curve, Cubic) else [curve])
         pos = end
         last_cubic, last_quad = cubic_ctrl, quad_ctrl
     return [sub for sub in subpaths if sub]
