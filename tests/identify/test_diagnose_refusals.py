@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from cellctl.cli import main
-from cellctl.effects import AxisModel, TorqueSaturation, Viscous
+from cellctl.effects import AxisModel, Delay, TorqueSaturation, Viscous
 from cellctl.errors import ConfigError
 from cellctl.identify.diagnose import EXPLAINED_GAP
 from cellctl.identify.runs import save_run
@@ -193,3 +193,17 @@ def test_a_model_with_a_huge_inertia_still_gets_a_strict_json_report(run_csv: Pa
 
 def _refuse(constant: str) -> float:
     raise AssertionError(f"{constant} in a JSON report")
+
+
+def test_a_delay_as_long_as_the_run_is_refused(
+    run_csv: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Before, a 100 s delay on a 3.5 s run held the input at its first value, and the
+    diagnosis named a gain of 0.00056."""
+    late = TRUTH.replace(name="late", effects=(Viscous(b=0.02), Delay(seconds=100.0)))
+    code, report = _diagnose(late, run_csv)
+    assert code == 2 and not report.exists()
+    assert (
+        "model late: its input delay (100 s) is half of run run (7.999 s)"
+        in capsys.readouterr().err
+    )

@@ -370,6 +370,13 @@ def diagnose(
     model: AxisModel, runs: Sequence[Run], options: DiagnoseOptions | None = None
 ) -> Diagnosis:
     opts = options or DiagnoseOptions()
+    shortest = min(runs, key=lambda r: float(r.t[-1] - r.t[0]))
+    seconds = float(shortest.t[-1] - shortest.t[0])
+    if model.delay_seconds >= seconds / 2:  # the input would be held at its first value
+        raise ConfigError(
+            f"model {model.name}: its input delay ({model.delay_seconds:g} s) is half of run "
+            f"{shortest.name} ({seconds:g} s) or more: is it in seconds?"
+        )
     prep = prepare(runs, opts)
     train, stuck = prep.fit_data(model, 0)
     if len(train.q) < MIN_FIT_SAMPLES:
