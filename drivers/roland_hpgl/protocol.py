@@ -61,6 +61,12 @@ RESET_HANDSHAKE = ESC + b".R"
 XON_THRESHOLD_MAX = 15_358  # [byte], the DXY-1000 series' largest ESC.I threshold
 
 
+def _require_int(what: str, value: object) -> None:
+    """An integer parameter must be one: %d would send 1.7 as 1 and True as 1."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise HpglRangeError(f"{what} {value!r} is not an integer")
+
+
 @dataclass(frozen=True)
 class PlotArea:
     """The carriage's travel in plotter units (inclusive): where PA may send the pen.
@@ -78,6 +84,7 @@ class PlotArea:
     def __post_init__(self) -> None:
         for name in ("x_min", "y_min", "x_max", "y_max"):
             value = getattr(self, name)
+            _require_int(f"PlotArea.{name}", value)
             if not HPGL_INT_MIN <= value <= HPGL_INT_MAX:
                 raise HpglError(
                     f"PlotArea.{name} = {value} is outside the HP-GL integer range "
@@ -173,6 +180,8 @@ def encode_velocity(v_m_s: float) -> bytes:
 def vs_speed(v_m_s: float) -> float:
     """The speed [m/s] a plotter runs for VS `v_m_s`: the nearest multiple of 0.38 cm/s, at least
     one step; 38.1 cm/s (the top speed, not itself a step) and above run at 38.1 (HP 7470A)."""
+    if not (math.isfinite(v_m_s) and v_m_s >= 0.0):  # round(nan) raised ValueError
+        raise HpglRangeError(f"VS: speed {v_m_s!r} m/s must be finite and ≥ 0")
     if v_m_s >= VS_MAX_M_S:
         return VS_MAX_M_S
     steps = max(1, round(v_m_s / VS_STEP_M_S))
@@ -181,6 +190,7 @@ def vs_speed(v_m_s: float) -> float:
 
 def encode_select_pen(pen: int, *, pens: int = 8) -> bytes:
     """SP: select pen 1…`pens`, or 0 to put the pen away (DXY-1000 series: 8 pens)."""
+    _require_int("SP: pen", pen)
     if not 0 <= pen <= pens:
         raise HpglRangeError(f"SP: pen {pen} is outside 0…{pens} (0 stores the pen)")
     return b"SP%d;" % pen
@@ -188,6 +198,7 @@ def encode_select_pen(pen: int, *, pens: int = 8) -> bytes:
 
 def encode_xon_xoff(threshold: int) -> bytes:
     """ESC.I / ESC.N: Xon/Xoff by DC1/DC3; the plotter sends Xoff below `threshold` free bytes."""
+    _require_int("ESC.I: Xon/Xoff threshold", threshold)
     if not 1 <= threshold <= XON_THRESHOLD_MAX:
         raise HpglRangeError(
             f"ESC.I: Xon/Xoff threshold {threshold} bytes is outside 1…{XON_THRESHOLD_MAX}"

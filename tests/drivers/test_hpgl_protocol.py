@@ -115,6 +115,19 @@ def test_select_pen_range() -> None:
     assert p.encode_select_pen(8) == b"SP8;"
     with pytest.raises(HpglRangeError, match=r"SP: pen 9 is outside 0…8"):
         p.encode_select_pen(9)
+    for not_a_pen in (1.7, True):  # %d sent both as pen 1
+        with pytest.raises(HpglRangeError, match=r"SP: pen .* is not an integer"):
+            p.encode_select_pen(not_a_pen)  # type: ignore[arg-type]
+
+
+def test_integer_parameters_take_no_float_and_speeds_no_nan() -> None:
+    with pytest.raises(HpglRangeError, match=r"threshold 1\.5 is not an integer"):
+        p.encode_xon_xoff(1.5)  # type: ignore[arg-type]
+    with pytest.raises(HpglRangeError, match=r"PlotArea\.x_max 100\.7 is not an integer"):
+        p.PlotArea(0, 0, 100.7, 100)  # type: ignore[arg-type]
+    with pytest.raises(HpglRangeError, match="VS: speed nan"):
+        p.vs_speed(math.nan)
+    assert p.vs_speed(0.0) == pytest.approx(p.VS_STEP_M_S)  # at least one step, as before
 
 
 def test_xon_xoff_setup_sequence() -> None:
