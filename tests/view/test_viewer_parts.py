@@ -180,6 +180,21 @@ def test_a_recording_without_joints_is_refused(tmp_path: Path) -> None:
         start_replay(path, port=free_port_block(1))
 
 
+def test_view_replay_finds_its_default_cell_from_any_folder(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Before, the default cell was cells/fixtureless.toml relative to where the command ran:
+    elsewhere, every file got "cells/fixtureless.toml: cannot read the cell file"."""
+    from cellctl.cli import main
+
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(b"")
+    monkeypatch.chdir(tmp_path)
+    assert main(["view", "--replay", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "bad.mcap: not a readable MCAP recording" in err and "cell file" not in err
+
+
 def test_every_name_the_package_lists_resolves() -> None:
     from cellctl import view
 

@@ -18,8 +18,10 @@ from typing import Any
 from cellctl.bus.config import BusConfig
 from cellctl.bus.shutdown import stop_on_signals
 from cellctl.cell.config import CellFile, load_cell
+from cellctl.robots import ROBOTS_DIR
 
-DEFAULT_CELL = Path("cells/fixtureless.toml")
+# The repository's cell, wherever the command is run from (a relative path failed elsewhere).
+DEFAULT_CELL = ROBOTS_DIR.parent / "cells" / "fixtureless.toml"
 
 
 def register(sub: Any) -> None:
@@ -29,7 +31,7 @@ def register(sub: Any) -> None:
         description=(__doc__ or "").split("\n\n")[0],
     )
     p.add_argument(
-        "cell", type=Path, nargs="?", default=DEFAULT_CELL, help=f"default {DEFAULT_CELL}"
+        "cell", type=Path, nargs="?", default=DEFAULT_CELL, help="default cells/fixtureless.toml"
     )
     p.add_argument("--port", type=int, default=None, help="the page's HTTP port (8080)")
     p.add_argument(
