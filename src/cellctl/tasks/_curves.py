@@ -175,9 +175,9 @@ class Cubic:
         q0, q1, q2 = p0 + u * (c1 - p0), c1 + u * (c2 - c1), c2 + u * (p1 - c2)
         r0, r1 = q0 + u * (q1 - q0), q1 + u * (q2 - q1)
         s = r0 + u * (r1 - r0)
-        return Cubic(_vec(p0), _vec(q0), _vec(r0), _vec(s)), Cubic(
-            _vec(s), _vec(r1), _vec(q2), _vec(p1)
-        )
+        before = Cubic(_vec(p0), _vec(q0), _vec(r0), _vec(s))
+        after = Cubic(_vec(s), _vec(r1), _vec(q2), _vec(p1))
+        return before, after
 
 
 CUSP_SPEED = 1e-6  # |B'(u)| below this × the control polygon's size: the curve stops there
