@@ -331,7 +331,9 @@ class RecordingWriter:
 _Record = tuple[Schema | None, Channel, McapMessage]
 
 
-def _records(path: Path, topics: Iterable[str] | None = None) -> Iterator[_Record]:
+def _records(
+    path: Path, topics: Iterable[str] | None = None, *, quiet: bool = False
+) -> Iterator[_Record]:
     """Every message of the file in log-time order, with its channel and schema.
 
     A file without its summary (a recorder killed, a recording still being written) is read
@@ -353,7 +355,7 @@ def _records(path: Path, topics: Iterable[str] | None = None) -> Iterator[_Recor
                 yield from _by_chunk(path, stream, summary, wanted)
                 return
             stream.seek(0)
-            yield from _recover(path, stream, wanted)
+            yield from _recover(path, stream, wanted, quiet=quiet)
         except ConfigError:
             raise
         except Exception as exc:  # the mcap reader's own errors: a foreign or corrupt file
@@ -403,14 +405,16 @@ def _chunk_messages(path: Path, stream: IO[bytes], index: ChunkIndex) -> list[Mc
         return []
 
 
-def _recover(path: Path, stream: IO[bytes], topics: list[str] | None) -> Iterator[_Record]:
+def _recover(
+    path: Path, stream: IO[bytes], topics: list[str] | None, *, quiet: bool = False
+) -> Iterator[_Record]:
     records: list[_Record] = []
     reader = NonSeekingReader(stream)
     try:
         records.extend(reader.iter_messages(topics=topics, log_time_order=False))
     except Exception as exc:  # a torn record: the mcap reader's errors, struct's, the codec's
         detail = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
-        logger.warning(
+        (logger.debug if quiet else logger.warning)(
             "%s: the recording ends early, without its summary (%s); recovered %d messages",
             path,
             detail,
@@ -506,7 +510,8 @@ def topics(path: str | Path) -> list[str]:
     found = _summary_channels(path)
     if found is not None:
         return sorted({c.topic for c in found[0].values()})
-    return sorted({channel.topic for _, channel, _ in _records(Path(path))})
+    # quiet: whoever asks for the topics reads the messages next, and that read warns once
+    return sorted({channel.topic for _, channel, _ in _records(Path(path), quiet=True)})
 
 
 def bus_kinds(path: str | Path) -> dict[str, str] | None:

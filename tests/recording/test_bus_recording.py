@@ -432,3 +432,16 @@ def test_a_damaged_chunk_is_skipped_and_named_and_the_rest_is_read(
     assert "damaged" in caplog.text
     assert 0 < 3000 - len(rates) < 2 * 3000 / len(chunks)  # one chunk's worth lost, no more
     assert rates == sorted(rates) and rates[0] == 0.0 and rates[-1] == 2999.0
+
+
+def test_a_torn_recording_warns_once_when_its_topics_are_asked_first(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    """topics() and then the messages, as `--recording --axis` reads: one warning, not two."""
+    whole, torn = tmp_path / "whole.mcap", tmp_path / "torn.mcap"
+    _status_recording(whole)
+    torn.write_bytes(whole.read_bytes()[:-100])
+    with caplog.at_level(logging.WARNING, logger="cellctl.recording"):
+        assert topics(torn) == ["cellctl/rec/dev/status"]
+        assert len(list(read_messages(torn))) == 3000
+    assert sum("ends early" in r.getMessage() for r in caplog.records) == 1

@@ -209,7 +209,11 @@ def steady_state_curve(runs: Sequence[Run], *, tail_s: float = STEADY_TAIL_S) ->
             )
         tail = run.u[-1 - m :]
         if np.ptp(tail) > 1e-12 * max(1.0, float(np.max(np.abs(tail)))):
-            raise ExperimentError(f"run {run.name}: the input changes within the last {tail_s} s")
+            raise ExperimentError(
+                f"run {run.name}: the input changes within the last {tail_s} s, the tail the "
+                "steady velocity is measured over (--tail); the level must be held longer "
+                "than that (--hold)"
+            )
         levels.append(float(run.u[-1]))
         velocities.append(float((run.q[-1] - run.q[-1 - m]) / (m * run.dt)))
     order = np.argsort(levels, kind="stable")
