@@ -157,3 +157,18 @@ def test_bad_settings_are_refused(tmp_path: Path) -> None:
     from cellctl.cli import main
 
     assert main(["replay", str(path), "--topics", "*/status", "--no-progress"]) == 2
+
+
+def test_a_recording_with_nothing_intact_is_not_a_successful_replay(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A file torn before its first chunk: before, "replayed 0 messages" and exit code 0."""
+    whole = tmp_path / "whole.mcap"
+    with RecordingWriter(whole) as rec:
+        rec.write_message(POSE, pose(1.0, 0.0))
+    torn = tmp_path / "torn.mcap"
+    torn.write_bytes(whole.read_bytes()[:40])  # the magic and part of the header
+    from cellctl.cli import main
+
+    assert main(["replay", str(torn), "--wait", "0", "--no-progress"]) == 1
+    assert "no bus message to replay" in capsys.readouterr().err

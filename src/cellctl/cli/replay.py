@@ -187,4 +187,7 @@ def _run(args: argparse.Namespace) -> int:
         f"(at most {result.late_s * 1e3:.1f} ms behind schedule)"
         + ("" if result.matched else "; no subscriber had matched when it started")
     )
+    if result.published == 0 and not result.interrupted:  # a torn file with nothing intact
+        print(f"cellctl: {config.path}: no bus message to replay", file=sys.stderr)
+        return 1
     return 0
