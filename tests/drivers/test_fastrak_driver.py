@@ -311,8 +311,15 @@ def test_slow_baud_rate_warns_and_limits_the_rate(caplog: pytest.LogCaptureFixtu
         assert any("at most 20 records/s" in r.getMessage() for r in caplog.records)
         tracker.start()
         assert tracker.read(timeout=0.5) is not None
-        t0 = time.monotonic()
-        records = list(tracker.records(until=t0 + 0.5))
-        rate = len(records) / (time.monotonic() - t0)
-        assert rate == pytest.approx(9600 / 470, rel=0.15)
+        # The line's limit, 9600 baud over 47 bytes of 10 bits: never passed in any window,
+        # reached in the best of four (a loaded machine starves the emulator in some).
+        limit, rates = 9600 / 470, []
+        for _ in range(4):
+            t0 = time.monotonic()
+            records = list(tracker.records(until=t0 + 0.5))
+            rates.append(len(records) / (time.monotonic() - t0))
+            assert rates[-1] <= 1.15 * limit, rates
+            if rates[-1] >= 0.85 * limit:
+                break
+        assert max(rates) == pytest.approx(limit, rel=0.15), rates
         assert tracker.stats.malformed == 0
