@@ -5,6 +5,7 @@ surface as a TypeError traceback, or inside a device process after the others ha
 from __future__ import annotations
 
 import math
+import time
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -105,5 +106,23 @@ def test_device_names_are_valid_unique_and_refer_to_devices_of_the_cell(
     try:
         with pytest.raises(ConfigError, match=message):
             load_cell(path)
+    finally:
+        path.unlink()
+
+
+def test_a_palette_turning_faster_than_the_joints_can_follow_is_refused_before_motion(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """turn_rate = 500 (rad/s, a slip for 0.5): before, the pre-motion check passed it and the
+    robot stopped mid-run on "unreachable"; now `cellctl run` refuses it before any process
+    starts, naming the joint and the speed it would need."""
+    motion = tomllib.loads(CELL.read_text(encoding="utf-8"))["plotter"]["motion"]
+    path = _cell_with(tmp_path, "plotter", "motion", {**motion, "turn_rate": 500.0})
+    try:
+        start = time.monotonic()
+        assert main(["run", str(path), "--headless", "--no-progress"]) == 2
+        assert time.monotonic() - start < 10.0
+        err = capsys.readouterr().err
+        assert "joint would need" in err and "rated" in err
     finally:
         path.unlink()

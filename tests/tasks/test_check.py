@@ -3,6 +3,7 @@ arm cannot follow are refused before any motion, naming the point and the reason
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 import time
@@ -16,9 +17,11 @@ from cellctl.geometry import pitch_roll_target, transform
 from cellctl.planning.palette_motion import PaletteMotion
 from cellctl.robots import Arm
 from cellctl.tasks import (
+    JointSpeedError,
     Task,
     TimedPath,
     TipSpeedError,
+    check_joint_speeds,
     check_task,
     check_tip_speed,
     palette_poses,
@@ -147,3 +150,28 @@ def test_tip_speed(timed_tasks: dict[str, TimedPath]) -> None:
     assert 0.064 + 0.05 - 0.005 < worst < 0.064 + 0.05 + 0.2 * 0.0585
     with pytest.raises(TipSpeedError, match=r"task 'ellipse', stroke 0 .*above the 100\.0 mm/s"):
         check_tip_speed(path, X_BW, motion, duration=60.0, max_speed=0.1, n=400)
+
+
+def test_joint_speeds(arm: Arm, timed_tasks: dict[str, TimedPath]) -> None:
+    """The ellipse on a still palette needs a small share of the rated joint speeds; on the
+    moving palette more; turning at 500 rad/s (a typo of 0.5) is refused before any motion,
+    naming the joint and the speeds. Before, that cell passed the pre-motion check and the
+    robot stopped on "unreachable" mid-run."""
+    path = timed_tasks["ellipse"]
+    still = check_joint_speeds(arm, path, X_BW, STILL, duration=1.0, n=4)
+    moving = check_joint_speeds(arm, path, X_BW, moving_palette(90.0), duration=60.0)
+    assert 0.0 < still < moving < 0.5
+    # Against the IK followed along the timed path itself, every millisecond, one branch
+    # kept (what the robot does on a still palette): the same worst share.
+    times = np.arange(0.0, path.duration, 1e-3)
+    p_B = path.sample_full(times)[0] @ X_BW[:3, :3].T + X_BW[:3, 3]
+    q, q_last = [], None
+    for target in pen_down_targets(p_B):
+        q_last = arm.ik(target, q_last)[0]
+        q.append(q_last)
+    rated = np.array([j.max_velocity for j in arm.description.joints])
+    followed = float(np.max(np.abs(np.diff(np.array(q), axis=0)) / 1e-3 / rated))
+    assert still == pytest.approx(followed, rel=0.05)
+    spinning = dataclasses.replace(moving_palette(90.0), turn_rate=500.0)
+    with pytest.raises(JointSpeedError, match=r"task 'ellipse', stroke \d+ .* joint would need"):
+        check_joint_speeds(arm, path, X_BW, spinning, duration=60.0)

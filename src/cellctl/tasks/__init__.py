@@ -53,7 +53,9 @@ table (`[speed]`, `stroke[2] (arc)`) and the key.
 """
 
 from cellctl.tasks._check import (
+    JointSpeedError,
     TipSpeedError,
+    check_joint_speeds,
     check_task,
     check_tip_speed,
     palette_poses,
@@ -72,6 +74,7 @@ __all__ = [
     "Cubic",
     "Curve",
     "EllipticArc",
+    "JointSpeedError",
     "Line",
     "Segment",
     "Stroke",
@@ -80,6 +83,7 @@ __all__ = [
     "TaskText",
     "TimedPath",
     "TipSpeedError",
+    "check_joint_speeds",
     "check_task",
     "check_tip_speed",
     "load_task",

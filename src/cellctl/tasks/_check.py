@@ -28,6 +28,10 @@ class TipSpeedError(CellctlError):
     """The tip would move faster in B than allowed (drawing speed plus the palette's motion)."""
 
 
+class JointSpeedError(CellctlError):
+    """Following the task on the moving palette would drive a joint past its rated speed."""
+
+
 def palette_poses(X_BW: Array, motion: PaletteMotion, duration: float, n: int) -> Array:
     """(n, 4, 4) palette poses X_BP = X_BW·X_WP(t) at n times evenly over [0, duration] [s]."""
     if n < 1:
@@ -206,3 +210,64 @@ def check_tip_speed(
             f"{max_speed * 1e3:.1f} mm/s allowed (palette at t = {t_j:.3f} s)"
         )
     return worst
+
+
+def check_joint_speeds(
+    arm: Arm,
+    path: TimedPath,
+    X_BW: Array,
+    motion: PaletteMotion,
+    *,
+    duration: float,
+    n: int = 120,
+    samples: int = 300,
+) -> float:
+    """The joint speed a task needs on the moving palette, as a share of the joints' rated
+    speeds [-]; JointSpeedError above 1, naming the joint, the speeds and where.
+
+    Every task point at every sampled palette time in [0, duration] [s], as `check_task`
+    pairs them (the task may start at any time of the palette's program): q̇ is the central
+    difference of the IK over ±0.1 ms of both motions. Each IK branch is judged on its own,
+    and the best branch counts (the robot keeps one); a task fails only if every branch that
+    reaches it all would drive some joint too fast. The ramps of ruckig's timing need more
+    than the speed alone: this is a necessary condition, checked before any motion.
+    """
+    times = check_times(path, samples)
+    p_P, v_P, _ = path.sample_full(times)
+    h = 1e-4  # [s] far below the programs' time scales
+    X_BW = np.asarray(X_BW, dtype=float)
+    rated = np.array([j.max_velocity for j in arm.description.joints])
+    worst = np.zeros(len(BRANCHES))  # per branch: the largest share of a rated speed ...
+    at = [(0.0, 0.0, 0)] * len(BRANCHES)  # ... and where: (pose time, task time, joint)
+    reaches = np.ones(len(BRANCHES), dtype=bool)  # the branches that reach every pair
+    for t in np.linspace(0.0, duration, n):
+        before, after = X_BW @ motion.X_WP(t - h), X_BW @ motion.X_WP(t + h)
+        p0 = (p_P - h * v_P) @ before[:3, :3].T + before[:3, 3]
+        p1 = (p_P + h * v_P) @ after[:3, :3].T + after[:3, 3]
+        q0, ok0 = arm.ik_batch(pen_down_targets(p0))
+        q1, ok1 = arm.ik_batch(pen_down_targets(p1))
+        ok = np.asarray(ok0, dtype=bool) & np.asarray(ok1, dtype=bool)  # (N, branches)
+        reaches &= ok.all(axis=0)
+        with np.errstate(invalid="ignore"):  # NaN rows of branches that miss a target
+            step = np.angle(np.exp(1j * (q1 - q0)))  # wrapped to ±π
+            share = np.where(ok[..., None], np.abs(step) / (2.0 * h) / rated, 0.0)
+        for b in range(len(BRANCHES)):
+            i, joint = divmod(int(np.argmax(share[:, b])), share.shape[2])
+            if share[i, b, joint] > worst[b]:
+                worst[b], at[b] = float(share[i, b, joint]), (float(t), float(times[i]), joint)
+    candidates = np.flatnonzero(reaches)
+    if len(candidates) == 0:
+        return float(worst.min())  # check_task names what cannot be reached
+    best = int(candidates[np.argmin(worst[candidates])])
+    if worst[best] > 1.0:
+        t, tau, joint = at[best]
+        seg = path.segment_at(tau)
+        name = arm.description.joints[joint].name
+        raise JointSpeedError(
+            f"task {path.task.name!r}, stroke {seg.stroke} ({seg.name!r}) at t = {tau:.3f} s, "
+            f"with the palette as at {t:.2f} s of its program: the {name} joint would need "
+            f"{worst[best] * rated[joint]:.3g} rad/s, {worst[best]:.2g} × its rated "
+            f"{rated[joint]:.3g} rad/s, on the best of the IK branches; slow the palette's "
+            "motion or the task"
+        )
+    return float(worst[best])
