@@ -19,7 +19,7 @@ import logging
 from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -32,6 +32,9 @@ from cellctl.devices.streams import PALETTE, POSE, pose_matrix, pose_message
 from cellctl.errors import ConfigError
 from cellctl.geometry import Array, interpolate_pose, inverse
 from cellctl.sensors.tracker import SimulatedTracker, TrackerSample, TrackerSpec
+
+if TYPE_CHECKING:  # imported where used: the LPS model only for an LPS cell
+    from cellctl.sensors.lps import LpsSpec
 
 logger = logging.getLogger("cellctl.devices.tracker")
 
@@ -67,18 +70,17 @@ class TrackerDeviceConfig:
         config = cls(**{**data, **frames})
         if config.sensor not in SENSORS:
             raise ConfigError(f"{where}.sensor: {config.sensor!r}; known: {', '.join(SENSORS)}")
-        if config.sensor == "fastrak-sim":  # the spec checked here, before any process starts
-            known_fields(TrackerSpec, config.spec, f"{where}.spec")
+        if config.sensor == "fastrak-sim":  # the spec built here, before any process starts
             tracker_spec(config, where)
         elif config.sensor == "lps-sim":
-            from cellctl.sensors.lps import LpsSpec
-
-            known_fields(LpsSpec, config.spec, f"{where}.spec")
+            lps_spec(config, where)
         return config
 
 
 def tracker_spec(config: TrackerDeviceConfig, where: str = "tracker") -> TrackerSpec:
-    """The simulated Fastrak's spec from the config's `spec` table."""
+    """The simulated Fastrak's spec from the config's `spec` table: its keys and their types
+    checked, then its values (TrackerSpec's own checks)."""
+    known_fields(TrackerSpec, config.spec, f"{where}.spec")
     spec = dict(config.spec)
     for name in ("volume_center_S", "volume_half_size"):
         if name in spec:
@@ -92,13 +94,21 @@ def tracker_spec(config: TrackerDeviceConfig, where: str = "tracker") -> Tracker
 def sensor_model(config: TrackerDeviceConfig, where: str = "tracker") -> SensorModel:
     """The sensor model the config names, its spec validated."""
     if config.sensor == "lps-sim":
-        from cellctl.sensors.lps import LpsSpec, SimulatedLps
+        from cellctl.sensors.lps import SimulatedLps
 
-        try:
-            return SimulatedLps(LpsSpec(**dict(config.spec)))
-        except TypeError as error:
-            raise ConfigError(f"{where}.spec: {error}") from None
+        return SimulatedLps(lps_spec(config, where))
     return SimulatedTracker(tracker_spec(config, where))
+
+
+def lps_spec(config: TrackerDeviceConfig, where: str = "tracker") -> LpsSpec:
+    """The simulated LPS's spec from the config's `spec` table, checked as `tracker_spec`."""
+    from cellctl.sensors.lps import LpsSpec
+
+    known_fields(LpsSpec, config.spec, f"{where}.spec")
+    try:
+        return LpsSpec(**dict(config.spec))
+    except TypeError as error:
+        raise ConfigError(f"{where}.spec: {error}") from None
 
 
 class FastrakSource:
