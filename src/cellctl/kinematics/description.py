@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from cellctl.effects import BANK_KINDS, effect_from_dict
 from cellctl.errors import ConfigError
 from cellctl.tomlfile import read_toml
 
@@ -226,8 +227,6 @@ def _visual(source: str, table: Any, where: str, m: float, rad: float) -> Visual
 def _check_friction(tables: list[dict[str, Any]], where: str) -> None:
     """Each friction table is an effect the joints' friction bank takes, with valid parameters
     (checked here, when the file is read: before, only a plant built from it refused them)."""
-    from cellctl.effects import BANK_KINDS, effect_from_dict
-
     for k, table in enumerate(tables):
         effect = effect_from_dict(dict(table), f"{where}[{k}]")
         if effect.kind not in BANK_KINDS:
