@@ -238,9 +238,10 @@ def check_joint_speeds(
     X_BW = np.asarray(X_BW, dtype=float)
     rated = np.array([j.max_velocity for j in arm.description.joints])
     worst = np.zeros(len(BRANCHES))  # per branch: the largest share of a rated speed ...
-    at = [(0.0, 0.0, 0)] * len(BRANCHES)  # ... and where: (pose time, task time, joint)
+    at = [(0, 0, 0)] * len(BRANCHES)  # ... and where: (pose index, task time index, joint)
     reaches = np.ones(len(BRANCHES), dtype=bool)  # the branches that reach every pair
-    for t in np.linspace(0.0, duration, n):
+    pose_times = np.linspace(0.0, duration, n)
+    for j, t in enumerate(pose_times):
         before, after = X_BW @ motion.X_WP(t - h), X_BW @ motion.X_WP(t + h)
         p0 = (p_P - h * v_P) @ before[:3, :3].T + before[:3, 3]
         p1 = (p_P + h * v_P) @ after[:3, :3].T + after[:3, 3]
@@ -254,20 +255,19 @@ def check_joint_speeds(
         for b in range(len(BRANCHES)):
             i, joint = divmod(int(np.argmax(share[:, b])), share.shape[2])
             if share[i, b, joint] > worst[b]:
-                worst[b], at[b] = float(share[i, b, joint]), (float(t), float(times[i]), joint)
+                worst[b], at[b] = float(share[i, b, joint]), (j, i, joint)
     candidates = np.flatnonzero(reaches)
     if len(candidates) == 0:
         return float(worst.min())  # check_task names what cannot be reached
     best = int(candidates[np.argmin(worst[candidates])])
     if worst[best] > 1.0:
-        t, tau, joint = at[best]
-        seg = path.segment_at(tau)
-        name = arm.description.joints[joint].name
+        j, i, joint = at[best]
+        t_j = float(pose_times[j])
+        label = _where(path, float(times[i]), p_P[i], j, X_BW @ motion.X_WP(t_j))
         raise JointSpeedError(
-            f"task {path.task.name!r}, stroke {seg.stroke} ({seg.name!r}) at t = {tau:.3f} s, "
-            f"with the palette as at {t:.2f} s of its program: the {name} joint would need "
+            f"{label}: the {arm.description.joints[joint].name} joint would need "
             f"{worst[best] * rated[joint]:.3g} rad/s, {worst[best]:.2g} × its rated "
-            f"{rated[joint]:.3g} rad/s, on the best of the IK branches; slow the palette's "
-            "motion or the task"
+            f"{rated[joint]:.3g} rad/s, on the best of the IK branches (palette at "
+            f"t = {t_j:.3f} s); slow the palette's motion or the task"
         )
     return float(worst[best])
