@@ -223,6 +223,20 @@ def test_signalled_device_exits_cleanly_and_withdraws_its_token(
     assert device not in watcher.alive()
 
 
+def test_a_publisher_is_matched_only_once_a_subscriber_is(hub: tuple[Bus, int]) -> None:
+    """Before: `matched` was the truth of zenoh's MatchingStatus object, always true, so
+    `wait_matched` (replay's `--wait`, the bus bench) never waited."""
+    bus, port = hub
+    topic = key(CELL, "matching", "pose")
+    with Bus(BusConfig.connector(port)) as other:
+        publisher = other.publisher(topic, PoseSample)
+        assert not publisher.matched
+        assert not publisher.wait_matched(timeout=0.2)
+        bus.subscribe(topic, PoseSample, lambda _m: None)
+        assert publisher.wait_matched(timeout=5.0)
+        assert publisher.matched
+
+
 def test_closed_bus_refuses_use(hub: tuple[Bus, int]) -> None:
     _bus, port = hub
     with Bus(BusConfig.connector(port)) as other:

@@ -13,7 +13,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from tests.ports import listening_bus
+from tests.ports import free_port_block, listening_bus
 
 from cellctl.bus import Bus, JointState, Message, PoseSample, Status, now
 from cellctl.cli.replay import ReplayConfig
@@ -156,7 +156,9 @@ def test_bad_settings_are_refused(tmp_path: Path) -> None:
         rec.write_message(POSE, pose(1.0, 0.0))
     from cellctl.cli import main
 
-    assert main(["replay", str(path), "--topics", "*/status", "--no-progress"]) == 2
+    listen = f"tcp/127.0.0.1:{free_port_block(1)}"
+    argv = ["replay", str(path), "--listen", listen, "--topics", "*/status", "--no-progress"]
+    assert main(argv) == 2
 
 
 def test_a_recording_with_nothing_intact_is_not_a_successful_replay(
@@ -170,5 +172,34 @@ def test_a_recording_with_nothing_intact_is_not_a_successful_replay(
     torn.write_bytes(whole.read_bytes()[:40])  # the magic and part of the header
     from cellctl.cli import main
 
-    assert main(["replay", str(torn), "--wait", "0", "--no-progress"]) == 1
+    argv = ["replay", str(torn), "--listen", f"tcp/127.0.0.1:{free_port_block(1)}"]
+    assert main([*argv, "--wait", "0", "--no-progress"]) == 1
     assert "no bus message to replay" in capsys.readouterr().err
+
+
+def test_a_replay_without_an_endpoint_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Before: it played to a session nobody could reach (scouting is off) and said
+    "replayed 12875 of 12875 messages"."""
+    path = tmp_path / "run.mcap"
+    record(path, 0.1)
+    from cellctl.cli import main
+
+    assert main(["replay", str(path), "--no-progress"]) == 2
+    assert "no --listen or --connect endpoint" in capsys.readouterr().err
+
+
+def test_a_replay_nobody_listens_to_says_so(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Before: `--wait` never waited and the warning could never print."""
+    path = tmp_path / "run.mcap"
+    record(path, 0.05)
+    from cellctl.cli import main
+
+    argv = ["replay", str(path), "--listen", f"tcp/127.0.0.1:{free_port_block(1)}"]
+    started = time.monotonic()
+    assert main([*argv, "--wait", "0.5", "--no-progress"]) == 0
+    assert time.monotonic() - started >= 0.5  # it waited for a subscriber
+    assert "no subscriber had matched" in capsys.readouterr().out

@@ -78,7 +78,8 @@ class Publisher(Generic[M]):
     @property
     def matched(self) -> bool:
         """Whether any subscriber anywhere matches this key now."""
-        return bool(self._publisher.matching_status)
+        # `matching_status` itself is an object, always true: its `matching` is the answer.
+        return bool(self._publisher.matching_status.matching)
 
     def wait_matched(self, timeout: float) -> bool:
         """Block up to `timeout` [s] until a subscriber matches; whether one did."""

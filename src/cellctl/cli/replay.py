@@ -51,6 +51,13 @@ class ReplayConfig:
             raise ConfigError(f"replay: --speed must be finite and > 0, got {self.speed}")
         if not (math.isfinite(self.wait_s) and self.wait_s >= 0.0):
             raise ConfigError(f"replay: --wait must be finite and ≥ 0 [s], got {self.wait_s}")
+        if not (self.bus.listen or self.bus.connect):
+            # Scouting is off, so a session with no endpoint is one nobody can reach.
+            raise ConfigError(
+                "replay: no --listen or --connect endpoint, so nothing could receive the "
+                "messages; e.g. --listen tcp/127.0.0.1:7447, where `cellctl view "
+                "cells/fixtureless.toml` connects"
+            )
 
     def selects(self, topic: str) -> bool:
         return not self.topics or any(fnmatch.fnmatchcase(topic, p) for p in self.topics)
