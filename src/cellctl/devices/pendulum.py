@@ -3,7 +3,9 @@ swing-up from hanging rest, each stabiliser held, the lighter tip masses — and
 
 Simulated (``driver = ""``): the rig and its firmware in-process (`cellctl.control.
 pendulum_campaign`), paced at `time_scale` sim seconds per wall second; 0 runs as fast as the CPU
-allows, each update stepping the sim for about 70 % of the period's wall time. With
+allows, each update stepping the sim for about 70 % of the period's wall time, which is also what
+an update may spend at any `time_scale` (a faster one than the CPU keeps up with falls behind, and
+a stop is still seen within a period). With
 ``driver = "pendulum_arduino"`` and a `port`, the same trials run on a real rig (or its emulator)
 through its serial protocol, at the rig's own pace (`time_scale` does not apply: the device
 takes every log line each period); the tip mass is whatever is mounted, so only the nominal case
@@ -45,8 +47,10 @@ from cellctl.errors import ConfigError
 
 NAMES = ",".join(RIG_STATE_NAMES)  # rig_state's names; their units in RIG_STATE_NAMES
 DRIVERS = ("", "pendulum_arduino")
-BUSY_SHARE = 0.7  # of a period's wall time that time_scale = 0 spends simulating
+BUSY_SHARE = 0.7  # of a period's wall time an update may spend simulating (all of it at 0)
 PERIOD = 0.02  # [s] wall
+CURRENT = RIG_STATE_NAMES.index("current")
+CONTROLLER = RIG_STATE_NAMES.index("controller_index")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -179,25 +183,26 @@ class PendulumDevice:
             self._publish_state(now)
             self._next_publish = max(self._next_publish + 1.0 / self.config.publish_hz, now)
         if self.campaign.done:
-            self._publish_state(now)
             self._emit(now, "summary", self.campaign.summary())
             self.campaign.halt()  # control off and, with a driver, its port closed
+            self._publish_state(now, control_off=True)
             self._stopped = self._finished = True
 
     def _advance(self, now: float) -> None:
+        """Step the campaign for at most BUSY_SHARE of a period's wall time, so a stop or an
+        e-stop is seen within a period: a `time_scale` faster than the CPU can simulate (one
+        loop period costs about 0.4 ms) lets the sim fall behind, never the bus work. Paced,
+        it stops early once the sim has reached `time_scale` × the wall time since the start.
+        With a driver the rig's own loop sets the pace: take everything it has sent each
+        period (a host that reads only when a sim clock says so lets the port overflow)."""
         campaign = self.campaign
-        # With a driver the rig's own loop sets the pace: take everything it has sent each
-        # period (a host that reads only when a sim clock says so lets the port overflow).
-        if self.config.time_scale > 0.0 and not self.config.driver:
-            target = (now - self._t0) * self.config.time_scale  # [s] of sim wanted by now
-            while not campaign.done and self._sim_time() < target:
-                campaign.step()
-            return
+        paced = self.config.time_scale > 0.0 and not self.config.driver
+        target = (now - self._t0) * self.config.time_scale  # [s] of sim wanted by now
         budget = time.monotonic() + BUSY_SHARE * self.period
         while not campaign.done and time.monotonic() < budget:
-            for _ in range(20):  # check the clock every 0.1 s of sim
-                if campaign.step() is None:
-                    break
+            if paced and self._sim_time() >= target:
+                return
+            campaign.step()
 
     def _sim_time(self) -> float:
         return float(self.campaign.sim_time)
@@ -211,10 +216,16 @@ class PendulumDevice:
         assert self._outcome_pub is not None
         self._outcome_pub.put(RigEvent(stamp=now, event=event, detail=json.dumps(detail)))
 
-    def _publish_state(self, now: float) -> None:
+    def _publish_state(self, now: float, *, control_off: bool = False) -> None:
+        """The newest loop period's state; `control_off` once the campaign is halted, so the
+        last state a viewer shows is the control off at 0 A, not the controller that ran."""
         values = self.campaign.latest_values()
         if values is None or self._state_pub is None:
             return
+        if control_off:
+            off = list(values)
+            off[CURRENT] = off[CONTROLLER] = 0.0
+            values = tuple(off)
         self._state_pub.put(RigState(stamp=now, names=NAMES, values=values))
 
     def _halt(self, now: float) -> None:
@@ -226,6 +237,7 @@ class PendulumDevice:
             summary = self.campaign.summary()
             summary["stopped"] = self._stop_reason
             self._emit(now, "summary", summary)
+            self._publish_state(now, control_off=True)
         self._finished = True
 
     def finished(self) -> bool:
@@ -235,4 +247,5 @@ class PendulumDevice:
         if not self._stopped:
             self._stopped = True
             self.campaign.halt()
+            self._publish_state(now, control_off=True)
         return True
