@@ -1,11 +1,13 @@
 """Run one device as its own process:
 
     python -m cellctl.devices KIND --cell NAME --config JSON [--listen EP]... [--connect EP]... \
-        [--mode peer|client] [--duration S] [--nice N]
+        [--mode peer|client] [--duration S] [--nice N] [--supervisor PID]
 
 KIND: robot, plotter, tracker, dc-motor, juggler or pendulum.
 
 The cell daemon starts each device this way; the JSON is the device's table of the cell file.
+The device stops by itself, as on SIGINT, once its supervisor is gone: the process PID (by
+default the one that started it), seen as its parent process no longer being that one.
 Exit codes: 0 left in a safe state, 1 could not reach one, 2 bad configuration.
 """
 
@@ -14,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import sys
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
@@ -82,6 +85,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--nice", type=int, default=PRIORITY, help=f"the process's nice value ({PRIORITY})"
     )
+    parser.add_argument(
+        "--supervisor",
+        type=int,
+        default=os.getppid(),
+        metavar="PID",
+        help="stop once this parent process is gone (the one that started it)",
+    )
     args = parser.parse_args(argv)
     logging.basicConfig(
         level=logging.INFO, format=f"%(asctime)s {args.kind}: %(levelname)s %(message)s"
@@ -99,7 +109,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CellctlError as error:
         logging.error("%s", error)
         return 2
-    return run_device(device, bus, args.cell, duration=args.duration, nice=args.nice)
+    return run_device(
+        device, bus, args.cell, duration=args.duration, nice=args.nice, supervisor=args.supervisor
+    )
 
 
 if __name__ == "__main__":

@@ -4,7 +4,10 @@ A device is written once against a small interface (`Device`): `attach` declares
 and subscriptions, `update(now)` does one period's work for the cell-clock time `now`, and
 `shutdown(now)` is called every period after a stop was asked for until it says the device is
 safe to leave (the robot first brings itself to rest). `run_device` owns the loop, the liveliness
-token, the 1 Hz status heartbeat and the signals.
+token, the 1 Hz status heartbeat, the signals, and the watch on its supervisor: a device whose
+supervisor (the cell daemon) dies — killed, so it could not stop its devices — stops by itself,
+as on SIGINT, within SUPERVISOR_CHECK_S, instead of running on with nobody watching or
+recording it.
 
 Pacing: each period the loop sleeps until the next period's start, then calls `update` with the
 current time. A late wake-up is not made up for by the runner: a device whose physics must keep
@@ -14,6 +17,7 @@ pace with the wall clock (the robot, the plotter) steps itself as many times as 
 from __future__ import annotations
 
 import logging
+import math
 import os
 import threading
 from typing import Protocol
@@ -34,6 +38,7 @@ REALTIME = 10  # SCHED_FIFO priority of a loop that asks for a negative nice, if
 BACKGROUND = 5  # nice value of a device that must yield to the others (a simulated rig)
 SETUP = 5  # nice value while a device imports and builds itself, when it may return from it
 SHUTDOWN_TIMEOUT = 10.0  # [s] a device that cannot reach a safe state by then is left anyway
+SUPERVISOR_CHECK_S = 0.1  # [s] between looks at whether the supervisor process still lives
 
 
 class Device(Protocol):
@@ -61,10 +66,13 @@ def run_device(
     stop: threading.Event | None = None,
     duration: float | None = None,
     nice: int = PRIORITY,
+    supervisor: int | None = None,
 ) -> int:
-    """Run `device` until signalled (SIGTERM/SIGINT), `stop` is set, `duration` [s] passes, or it
-    finishes; return the exit code (0: left in a safe state)."""
+    """Run `device` until signalled (SIGTERM/SIGINT), `stop` is set, `duration` [s] passes, its
+    `supervisor` (the pid of its parent process) is gone, or it finishes; return the exit code
+    (0: left in a safe state)."""
     loop_priority(device.name, nice)
+    orphaned = _SupervisorWatch(device.name, supervisor)
     with stop_on_signals() as signalled, Bus(bus_config) as bus:
         asked = stop or threading.Event()
         start = clock.now()
@@ -81,6 +89,7 @@ def run_device(
                 signalled.is_set()
                 or asked.is_set()
                 or (duration is not None and now - start >= duration)
+                or orphaned(now)
             )
             if wants_stop and stopping_since is None:
                 stopping_since = now
@@ -109,6 +118,30 @@ def run_device(
                 next_tick = clock.now()  # overrun: start the next period now, don't burst
         logger.info("%s: down after %d periods", device.name, ticks)
     return 0
+
+
+class _SupervisorWatch:
+    """Whether the device's supervisor is gone: its parent process is no longer the one it was
+    started by (a process whose parent dies is handed to another). Looked at every
+    SUPERVISOR_CHECK_S, not every period: one system call each time."""
+
+    def __init__(self, name: str, supervisor: int | None) -> None:
+        self.name, self.supervisor = name, supervisor
+        self.next_check = -math.inf
+        self.gone = False
+
+    def __call__(self, now: float) -> bool:
+        if self.supervisor is None or self.gone or now < self.next_check:
+            return self.gone
+        self.next_check = now + SUPERVISOR_CHECK_S
+        if os.getppid() != self.supervisor:
+            self.gone = True
+            logger.error(
+                "%s: its supervisor (pid %d) is gone; stopping, as on SIGINT",
+                self.name,
+                self.supervisor,
+            )
+        return self.gone
 
 
 def setup_priority(loop_nice: int) -> None:
