@@ -32,6 +32,7 @@ from cellctl.identify.experiments import (
     fit_inertia_friction,
     free_decay,
     pd_gains,
+    save_runs,
     sine_excitation,
     steady_state_curve,
     step_sweep,
@@ -231,3 +232,39 @@ def test_the_juggler_example_names_the_power_law(tmp_path: Path) -> None:
     for name in ("juggler-friction-id.png", "juggler-diagnosis.png"):
         assert (tmp_path / "img" / name).stat().st_size > 10_000
     assert len(list((tmp_path / "data").glob("step_*.csv"))) == summary["runs"]
+
+
+# ---- refusals and fixes found by an exploratory review ---------------------------------------
+
+
+@pytest.mark.parametrize("dt", [0.002, 0.01, 0.03])
+def test_free_decay_fits_at_slower_sample_rates(dt: float) -> None:
+    # The end fit's velocity at the release had the wrong sign at 2-30 ms, a spurious reversal
+    # that ended the turning points at once ("0 half swings" on a run with 14).
+    pendulum = AxisModel(
+        "pendulum", "u", "q", 0.01, 1.0, (Gravity(mgl=0.2), Viscous(b=0.002), Coulomb(0.003))
+    )
+    run = free_decay(SimulatedAxis(pendulum, dt, QUANTUM), 1.0, 10.0)
+    fit = fit_free_decay(run, pendulum)
+    assert fit.swings >= 10
+    assert close(fit.b, 0.002) and close(fit.fc, 0.003)
+
+
+def test_free_decay_refuses_as_few_swings_as_unknowns() -> None:
+    pendulum = AxisModel(
+        "pendulum", "u", "q", 0.01, 1.0, (Gravity(mgl=0.2), Viscous(b=0.002), Coulomb(0.003))
+    )
+    run = free_decay(SimulatedAxis(pendulum, DT, QUANTUM), 0.1, 10.0)  # two half swings
+    with pytest.raises(ExperimentError, match=r"2 half swings .* needs at least 4"):
+        fit_free_decay(run, pendulum)
+
+
+@pytest.mark.parametrize("name", ["u,v", " u ", "", 'u"'])
+def test_a_column_name_a_csv_header_cannot_hold_is_refused(name: str, tmp_path: Path) -> None:
+    axis = AxisModel("tilt", name, "q", INERTIA, GAIN, (Viscous(b=B),))
+    with pytest.raises(ExperimentError, match="field 'input'"):
+        SimulatedAxis(axis, DT, QUANTUM)
+    run = free_decay(SimulatedAxis(tilt(Viscous(b=B)), DT, QUANTUM), 0.0, 0.1)
+    with pytest.raises(ExperimentError, match="CSV header"):
+        save_runs([run], tmp_path, axis)
+    assert not list(tmp_path.iterdir())

@@ -84,6 +84,7 @@ class SimulatedAxis:
             raise ExperimentError(f"SimulatedAxis: quantum must be finite and ≥ 0, got {quantum}")
         if substeps < 1:
             raise ExperimentError(f"SimulatedAxis: substeps must be ≥ 1, got {substeps}")
+        check_column_names(model)
         self._dt = float(dt)
         self._quantum = float(quantum)
         self._substeps = int(substeps)
@@ -136,11 +137,37 @@ def _samples(seconds: float, dt: float, what: str) -> int:
     return round(seconds / dt)
 
 
+def _column_name_problem(name: str) -> str | None:
+    """Why `name` cannot head a CSV column that `load_run` reads back, or None if it can."""
+    if not name.strip():
+        return "is empty"
+    if name != name.strip():  # the reader strips header cells, so the name would never match
+        return "has spaces around it"
+    for char in ',"\r\n':  # a separator, a quote or a line break splits or misparses the header
+        if char in name:
+            return f"holds {char!r}"
+    return None
+
+
+def check_column_names(model: AxisModel) -> None:
+    """Refuse a model whose input or coordinate name cannot be a column of the runs' CSV
+    (`save_run` writes the names as they are; `model diagnose` would then refuse its runs)."""
+    for field in ("input", "coordinate"):
+        name = getattr(model, field)
+        problem = _column_name_problem(name)
+        if problem is not None:
+            raise ExperimentError(
+                f"model {model.name!r}: field {field!r} = {name!r} {problem}, so the runs' CSV "
+                "header could not name that column; use a plain name such as 'u' or 'q'"
+            )
+
+
 def save_runs(
     runs: Sequence[Run], directory: str | Path, model: AxisModel, comment: str = ""
 ) -> list[Path]:
     """Write each run as DIRECTORY/{run.name}.csv in the contract's form, with the model's
     input and coordinate column names; the directory is created. Returns the paths."""
+    check_column_names(model)
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
@@ -487,10 +514,19 @@ class FreeDecayFit(NamedTuple):
         return Viscous(b=self.b), Coulomb(fc=self.fc)
 
 
-def _turning_points(q: Array, v: Array, v_eps: float, min_travel: float) -> list[int]:
+def _turning_points(
+    q: Array, v: Array, v_eps: float, min_travel: float, edge: int = 0
+) -> list[int]:
     """Sample indices of the turning points: the release, each reversal's extreme q, and the
-    final rest, while each half swing travels at least min_travel."""
+    final rest, while each half swing travels at least min_travel.
+
+    The first `edge` samples' v is not read: the release is a turning point by construction,
+    and a smoothed v there comes from an end fit whose sign can be wrong (a Savitzky–Golay
+    window of 5 to 17 samples gave +0.04 to +0.15 rad/s at a pendulum's release, above v_eps,
+    a spurious first reversal whose short travel ended the list at once).
+    """
     sign = np.sign(np.where(np.abs(v) > v_eps, v, 0.0))
+    sign[:edge] = 0.0
     moving = np.flatnonzero(sign != 0)
     if moving.size == 0:
         return [0]
@@ -532,10 +568,16 @@ def fit_free_decay(run: Run, model: AxisModel, *, coulomb: bool = True) -> FreeD
     d = savgol(run.q, run.dt)
     count = quantum(run.q)
     v_eps = max(3.0 * count / (20.0 * run.dt), 1e-9)  # slower than 3 counts in 20 samples: at rest
-    points = _turning_points(run.q, d.v, v_eps, min_travel=max(4.0 * count, 1e-9))
-    if len(points) < 3:
+    edge = int(d.params["window"]) // 2  # the end fit's half window
+    points = _turning_points(run.q, d.v, v_eps, min_travel=max(4.0 * count, 1e-9), edge=edge)
+    unknowns = 2 if coulomb else 1
+    need = 2 * unknowns  # an exact solve of as many swings as unknowns would fit anything
+    if len(points) - 1 < need:
         raise ExperimentError(
-            f"run {run.name}: {len(points) - 1} half swings; the fit needs at least 2"
+            f"run {run.name}: {len(points) - 1} half swings (moving faster than {v_eps:.3g} "
+            f"per s, each over 4 encoder counts); fitting {unknowns} friction terms needs at "
+            f"least {need}: release it further from its rest position (--q0) or record longer "
+            "(--seconds)"
         )
     grid = np.linspace(float(run.q.min()) - 1e-6, float(run.q.max()) + 1e-6, 4001)
     tau = np.asarray(model.conservative_torque(grid), dtype=np.float64)
