@@ -11,8 +11,13 @@ pendulum hanging at rest, encoders and EKF reset):
   catch. `held` if the pendulum never left the stabiliser's reach; `mse_cart_m` and
   `mse_angle_rad` are the mean squares of the *measured* cart error x − x_ref [m²] and wrapped
   angle θ_w [rad²] over the final `mse_window_s` (10 s), as the thesis computes them from its
-  logs; the true-state figures are given beside them (`*_true`).
+  logs; the true-state figures are given beside them (`*_true`). A hold shorter than the
+  window takes the whole hold, catch transient and all; the report's `mse_window_s` is the
+  window used.
 - `rail_contact`: the cart hit an end stop at any time in the trial.
+
+The summary's `targets_met` is true only when every planned trial ran and met its target:
+a campaign stopped early (`stopped_early`, `trials_run` of `trials_planned`) meets none.
 """
 
 from __future__ import annotations
@@ -85,6 +90,39 @@ class CampaignSpec:
             )
         if not (self.hold_s > 0 and self.swing_up_timeout > 0 and self.mse_window_s > 0):
             raise ConfigError("campaign: hold_s, swing_up_timeout and mse_window_s must be > 0 [s]")
+        self._refuse_repeats()
+        if not self.tip_mass_changes:
+            raise ConfigError("campaign: tip_mass_changes is empty; give at least one case [kg]")
+        if not (self.swing_ups or self.stabilisers):
+            raise ConfigError("campaign: swing_ups and stabilisers are both empty: nothing to run")
+
+    def _refuse_repeats(self) -> None:
+        """A method or a case named twice: the report keys its results by name, so the second
+        would overwrite the first (and a case keep the first trial's tip mass)."""
+        for key, names in (("swing_ups", self.swing_ups), ("stabilisers", self.stabilisers)):
+            repeated = sorted({n for n in names if names.count(n) > 1})
+            if repeated:
+                raise ConfigError(f"campaign: {key} names {', '.join(repeated)} more than once")
+        seen: dict[str, float] = {}
+        for change in self.tip_mass_changes:
+            name = case_name(change)
+            if name in seen:
+                raise ConfigError(
+                    f"campaign: tip_mass_changes {seen[name]:g} and {change:g} kg are the same "
+                    f"case {name!r} (cases are named to the gram); give each case once"
+                )
+            seen[name] = change
+
+    @property
+    def mse_window_used_s(self) -> float:
+        """[s] the window the MSE is taken over: the final mse_window_s of the hold, or the
+        whole hold (its catch transient included) when the hold is shorter."""
+        return min(self.hold_s, self.mse_window_s)
+
+    @property
+    def trial_count(self) -> int:
+        """The trials of the campaign: per case, each swing-up and each stabiliser."""
+        return len(self.tip_mass_changes) * (len(self.swing_ups) + len(self.stabilisers))
 
 
 def case_name(change: float) -> str:
@@ -307,7 +345,9 @@ class Campaign:
 def summarize(results: Sequence[dict[str, Any]], spec: CampaignSpec) -> dict[str, Any]:
     """The report section: per tip-mass case, `swung_up` and `time_to_catch_s` per swing-up
     law, `mse_cart_m` and `mse_angle_rad` per stabiliser, the rail contact flags, and whether
-    issue 8's targets are met."""
+    issue 8's targets are met — judged over the trials the spec plans, so a campaign that
+    ended before all of them ran (`stopped_early`) has `targets_met` false and `swung_up`
+    false unless every planned swing-up ran and caught (None when none is planned)."""
     cases: dict[str, Any] = {}
     for r in results:
         case = cases.setdefault(
@@ -329,29 +369,59 @@ def summarize(results: Sequence[dict[str, Any]], spec: CampaignSpec) -> dict[str
             case["rail_contact"][f"stabilise:{key}"] = r["rail_contact"]
     for case in cases.values():
         case["targets"] = _targets(case, spec)
+    planned = [case_name(change) for change in spec.tip_mass_changes]
+    stopped_early = len(results) < spec.trial_count
+    swung_up = all(
+        cases.get(name, {}).get("swung_up", {}).get(law) is True
+        for name in planned
+        for law in spec.swing_ups
+    )
+    targets_met = not stopped_early and all(
+        name in cases and cases[name]["targets"]["all"] for name in planned
+    )
     return {
         "rig": "pendulum",
         "cases": cases,
-        "swung_up": all(v for c in cases.values() for v in c["swung_up"].values()),
-        "targets_met": all(c["targets"]["all"] for c in cases.values()),
+        "swung_up": swung_up if spec.swing_ups else None,
+        "targets_met": targets_met,
+        "trials_planned": spec.trial_count,
+        "trials_run": len(results),
+        "stopped_early": stopped_early,
         "thesis_mse": {
             k: {"mse_cart_m": v[0], "mse_angle_rad": v[1]} for k, v in THESIS_MSE.items()
         },
         "hold_s": spec.hold_s,
-        "mse_window_s": spec.mse_window_s,
+        "mse_window_s": spec.mse_window_used_s,
     }
 
 
-def _targets(case: dict[str, Any], spec: CampaignSpec) -> dict[str, bool]:
-    catch = all(t is not None and t <= CATCH_TARGET_S for t in case["time_to_catch_s"].values())
-    hold = True
-    for name, held in case["held"].items():
+def _targets(case: dict[str, Any], spec: CampaignSpec) -> dict[str, bool | None]:
+    """Issue 8's targets for one case, over every trial the spec plans for it: a trial that
+    did not run fails its target; a target no trial tests (no swing-up, or no stabiliser,
+    planned) is None, and `all` is true only when each is true."""
+
+    def caught_in_time(law: str) -> bool:
+        t = case["time_to_catch_s"].get(law)
+        return t is not None and t <= CATCH_TARGET_S
+
+    def held_within_mse(name: str) -> bool:
+        if name not in case["held"]:
+            return False
         mse = case["mse_angle_rad"][name]
-        ok = held and case["held_s"][name] >= HOLD_TARGET_S and mse is not None
-        hold = hold and ok and mse <= THESIS_MSE[name][1]
-        hold = hold and not case["rail_contact"][f"stabilise:{name}"]
-    out = {"catch_within_10s": catch, "hold_30s_mse_no_rail": hold and spec.hold_s >= HOLD_TARGET_S}
-    out["all"] = all(out.values())
+        ok = case["held"][name] and case["held_s"][name] >= HOLD_TARGET_S and mse is not None
+        return (
+            bool(ok and mse <= THESIS_MSE[name][1])
+            and not case["rail_contact"][f"stabilise:{name}"]
+        )
+
+    catch = all(caught_in_time(law) for law in spec.swing_ups) if spec.swing_ups else None
+    hold = (
+        spec.hold_s >= HOLD_TARGET_S and all(held_within_mse(n) for n in spec.stabilisers)
+        if spec.stabilisers
+        else None
+    )
+    out: dict[str, bool | None] = {"catch_within_10s": catch, "hold_30s_mse_no_rail": hold}
+    out["all"] = all(v is True for v in out.values())
     return out
 
 

@@ -91,6 +91,8 @@ class JugglerDeviceConfig:
             raise ConfigError(f"{where}.planner: {config.planner!r}; valid: {', '.join(PLANNERS)}")
         if config.throws < 1:
             raise ConfigError(f"{where}.throws: must be ≥ 1, got {config.throws}")
+        if config.seed < 0:  # numpy's SeedSequence takes none, deep in the campaign's set-up
+            raise ConfigError(f"{where}.seed: must be a whole number ≥ 0, got {config.seed}")
         if not (math.isfinite(config.time_scale) and config.time_scale >= 0.0):
             raise ConfigError(f"{where}.time_scale: must be ≥ 0, got {config.time_scale}")
         for field in ("publish_hz", "period", "height", "flight_time"):

@@ -42,6 +42,7 @@ from cellctl.control.pendulum_campaign import (
 from cellctl.devices.config import known_fields
 from cellctl.devices.drivers import load_driver
 from cellctl.devices.streams import COMMAND, ESTOP, OUTCOME, RIG_STATE
+from cellctl.dynamics.cart_pole import CartPoleParams
 from cellctl.dynamics.cart_pole_disturbance import CartPoleDisturbance
 from cellctl.errors import ConfigError
 
@@ -78,6 +79,8 @@ class PendulumDeviceConfig:
                 v = values[name]
                 if isinstance(v, str) or not isinstance(v, list | tuple):
                     raise ConfigError(f"{where}.{name}: {v!r} is not a list")
+                if not v:  # the campaign would test nothing there, and its targets with it
+                    raise ConfigError(f"{where}.{name}: is empty; give at least one")
                 values[name] = tuple(v)
         if "disturbance" in values:
             values["disturbance"] = CartPoleDisturbance.from_mapping(
@@ -105,19 +108,38 @@ class PendulumDeviceConfig:
                 f"{where}.disturbance: the simulated rig's only; the {config.driver} driver "
                 "runs a real rig (or its emulator, which takes its own)"
             )
+        if not config.driver:
+            _check_tip_masses(config.tip_mass_changes, f"{where}.tip_mass_changes")
         return config
 
     def campaign_spec(self) -> CampaignSpec:
+        """The campaign's trials; with a driver the nominal case only (the tip mass is
+        whatever is mounted), so the report expects no case the rig cannot run."""
         for c in self.tip_mass_changes:
             if isinstance(c, bool) or not isinstance(c, int | float):
                 raise ConfigError(f"tip_mass_changes: {c!r} is not a number [kg]")
+        changes = (0.0,) if self.driver else tuple(float(c) for c in self.tip_mass_changes)
         return CampaignSpec(
             swing_ups=tuple(self.swing_ups),
             stabilisers=tuple(self.stabilisers),
             hold_s=float(self.hold_s),
-            tip_mass_changes=tuple(float(c) for c in self.tip_mass_changes),
+            tip_mass_changes=changes,
             swing_up_timeout=float(self.swing_up_timeout),
         )
+
+
+def _check_tip_masses(changes: tuple[float, ...], where: str) -> None:
+    """Each case's tip mass on the simulated rig stays > 0: refused here, naming the key,
+    rather than by the model in the middle of the campaign, when that case's trials begin."""
+    params = CartPoleParams()
+    for change in changes:
+        try:
+            params.with_tip_mass_change(change)
+        except ConfigError:
+            raise ConfigError(
+                f"{where}: {change:g} kg leaves a tip mass of {params.tip_mass + change:.4g} kg; "
+                f"it must stay > 0 (the rig's is {params.tip_mass:g} kg)"
+            ) from None
 
 
 class PendulumDevice:

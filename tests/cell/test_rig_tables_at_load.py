@@ -1,0 +1,44 @@
+"""Rig values that the devices cannot run are refused when the cell file is loaded, naming the
+file and the key: before, some passed the load and crashed the device process with a traceback
+that named neither (a negative tip mass in the middle of the campaign, a negative juggler
+seed in numpy's SeedSequence), and some tested nothing and passed every target."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from cellctl.cell.config import load_cell
+from cellctl.errors import ConfigError
+
+
+@pytest.mark.parametrize(
+    ("table", "message"),
+    [
+        (
+            "[pendulum]\ntip_mass_changes = [0.0, -0.3]\n",
+            r"\[pendulum\]\.tip_mass_changes: -0\.3 kg leaves a tip mass of -0\.049 kg",
+        ),
+        ("[pendulum]\nswing_ups = []\n", r"\[pendulum\]\.swing_ups: is empty"),
+        ("[pendulum]\nstabilisers = []\n", r"\[pendulum\]\.stabilisers: is empty"),
+        ("[pendulum]\ntip_mass_changes = []\n", r"\[pendulum\]\.tip_mass_changes: is empty"),
+        (
+            "[pendulum]\ntip_mass_changes = [0.0, 0.0004]\n",
+            r"\[pendulum\]: .*tip_mass_changes 0 and 0\.0004 kg are the same case 'nominal'",
+        ),
+        (
+            "[pendulum]\nstabilisers = ['lqg', 'pid', 'lqg']\n",
+            r"\[pendulum\]: .*stabilisers names lqg more than once",
+        ),
+        ("[juggler]\nseed = -1\n", r"\[juggler\]\.seed: must be a whole number ≥ 0, got -1"),
+    ],
+)
+def test_a_rig_value_the_device_cannot_run_is_refused_at_load(
+    tmp_path: Path, table: str, message: str
+) -> None:
+    path = tmp_path / "rig.toml"
+    path.write_text(table)
+    with pytest.raises(ConfigError, match=message) as refused:
+        load_cell(path)
+    assert str(path) in str(refused.value)
