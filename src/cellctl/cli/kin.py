@@ -9,21 +9,10 @@ from typing import Any
 
 import numpy as np
 
+from cellctl.cli.arguments import finite_float
 from cellctl.errors import UnreachableError
 from cellctl.geometry import pitch_roll_target, rotation_angle
 from cellctl.robots import load_arm
-
-
-def finite_float(text: str) -> float:
-    """An argument that must be a finite number: a NaN or infinite joint or target would only
-    come back as NaN (fk) or fail deep in the IK."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"{text!r} is not finite")
-    return value
 
 
 def register(sub: Any) -> None:

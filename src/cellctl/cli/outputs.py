@@ -1,5 +1,6 @@
 """Outputs a command writes at the end of long work, checked before the work starts: a path
-that cannot be written is refused at once, not after a run or a calibration is done and lost."""
+that cannot be written (or a figure whose format matplotlib does not know) is refused at once,
+not after a run or a calibration is done and lost."""
 
 from __future__ import annotations
 
@@ -24,3 +25,21 @@ def check_output(path: Path | None, option: str, *, directory: bool = False) -> 
         raise ConfigError(f"{option} {path}: {existing} is a file, not a folder")
     if not os.access(existing, os.W_OK | os.X_OK):
         raise ConfigError(f"{option} {path}: the folder {existing} is not writable")
+
+
+def check_plot(path: Path | None, option: str = "--plot") -> None:
+    """Refuse a figure path that cannot be written (as `check_output`) or whose extension
+    matplotlib cannot draw (figure.jpgg failed after the whole run); no extension is a PNG."""
+    if path is None:
+        return
+    check_output(path, option)
+    if not path.suffix:
+        return
+    from matplotlib.backend_bases import FigureCanvasBase  # only when a figure is asked for
+
+    formats = FigureCanvasBase.get_supported_filetypes()
+    if path.suffix[1:].lower() not in formats:
+        raise ConfigError(
+            f"{option} {path}: matplotlib cannot write {path.suffix!r} figures "
+            f"(formats: {', '.join(sorted(formats))})"
+        )
