@@ -13,9 +13,11 @@ what the calibration is worth. Each phase:
    their `outcome` streams); an operator's task or palette-motion choice is checked and handed
    on meanwhile (`cell.choices`);
 4. the phase ends when the robot is done (at rest at the end of the task) and every rig has
-   finished its trials, stopped and holding (a safety stop: stale tracker, device down,
-   e-stop), out of time (`--duration`), or on Ctrl-C; in the last two the daemon asks the robot
-   and the rigs to stop and waits until they are at rest;
+   finished its trials ("task done"; a rig whose summary says it was `stopped` early, by an
+   e-stop or someone's stop command, ends it "<rig> stopped: <why>" instead), stopped and
+   holding (a safety stop: stale tracker, device down, e-stop), out of time (`--duration`), or
+   on Ctrl-C; in the last two the daemon asks the robot and the rigs to stop and waits until
+   they are at rest;
 5. the devices get SIGINT (the robot brings itself to rest before it exits), then SIGKILL if
    they hang; the recording is closed and the figures are computed from it.
 
@@ -60,6 +62,7 @@ START_TIMEOUT = 20.0  # [s] from all devices up to the robot running
 REST_TIMEOUT = 5.0  # [s] for the robot to come to rest once asked
 EXIT_TIMEOUT = 8.0  # [s] for a device to exit after SIGINT, then SIGKILL
 HOLD_RECORD_S = 0.3  # [s] recorded after the robot came to rest, so the hold is on file
+SUMMARY_WAIT = 1.0  # [s] for a rig's summary to arrive once its process has exited 0
 
 
 class DeviceProcess:
@@ -123,12 +126,14 @@ class PhaseResult:
 
 
 class _RobotWatch:
-    """The robot's mode and task progress, and each rig's trials, as the bus tells them."""
+    """The robot's mode and task progress, and each rig's trials and why it ended (its
+    summary's `stopped`, empty when it ran all its trials), as the bus tells them."""
 
     def __init__(self) -> None:
         self.mode: RobotMode | None = None
         self.pen_down_seconds = 0.0
         self.trials: dict[str, int] = {}  # rig: outcome events so far
+        self.stopped: dict[str, str] = {}  # rig: why its summary says it stopped ("" if not)
         self._last_pen: float | None = None
         self.changed = threading.Event()
 
@@ -150,7 +155,18 @@ class _RobotWatch:
         rig = topic.split("/")[2]
         self.trials[rig] = self.trials.get(rig, 0) + 1
         if message.event == "summary":
+            self.stopped[rig] = _stop_reason(message.detail)
             self.changed.set()
+
+
+def _stop_reason(detail: str) -> str:
+    """A rig summary's `stopped` (why an e-stop or a stop command ended it early), or ""."""
+    try:
+        summary = json.loads(detail)
+    except ValueError:
+        return ""
+    stopped = summary.get("stopped") if isinstance(summary, dict) else None
+    return stopped if isinstance(stopped, str) else ""
 
 
 def _wait(predicate: Callable[[], bool], timeout: float, poll: float = 0.02) -> bool:
@@ -255,6 +271,13 @@ def _wait_up(kind: str, process: DeviceProcess, devices: DeviceWatcher) -> None:
         )
 
 
+def _rig_stop(watch: _RobotWatch, name: str) -> str:
+    """Why the rig `name`, which has exited 0, says it stopped ("" if it ran every trial). Its
+    summary is sent before it exits; a moment is allowed for it to arrive."""
+    _wait(lambda: name in watch.stopped, SUMMARY_WAIT)
+    return watch.stopped.get(name, "")
+
+
 def _supervise(
     cell: CellFile,
     control: PhaseControl,
@@ -277,6 +300,7 @@ def _supervise(
     asked_stop: str | None = None
     asked_at = 0.0
     has_run = False  # the robot has left `starting` once (a new task brings it back there)
+    rig_stopped: str | None = None  # a rig that ended early, stopped by someone but the daemon
     try:
         while True:
             now = clock.now()
@@ -292,7 +316,10 @@ def _supervise(
             for rig in sorted(rigs):
                 code = processes[rig].process.poll()
                 if code == 0:
-                    rigs.discard(rig)  # its trials are done and it left in a safe state
+                    rigs.discard(rig)  # it left in a safe state: its trials done, or stopped
+                    reason = _rig_stop(watch, cell.rigs[rig].get("name", rig))
+                    if reason and asked_stop is None and rig_stopped is None:
+                        rig_stopped = f"{rig} stopped: {reason}"
                 elif code is not None:
                     return f"{rig} process exited ({code})"
             robot_at_rest = not has_arm or mode in ("done", "holding")
@@ -306,7 +333,7 @@ def _supervise(
                 return f"robot process exited ({processes['robot'].process.returncode})"
             if asked_stop is None:
                 if (not has_arm or (mode == "done" and not keep_up)) and not rigs:
-                    return "task done"
+                    return rig_stopped or "task done"
                 if interrupted.is_set():
                     asked_stop = "interrupted (Ctrl-C)"
                 elif duration is not None and elapsed >= duration:

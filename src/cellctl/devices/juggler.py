@@ -13,7 +13,8 @@ Outputs
   event "summary" (detail: the campaign's report section). Then the device finishes.
 
 Inputs: `estop` (EStop, from anyone in the cell) and `command` (Command "stop"): the arm brakes to
-rest, the summary (with `stopped_early`) is published, and the device finishes.
+rest, the summary (with `stopped_early` and, when the throws were cut short, `stopped`: why) is
+published, and the device finishes.
 
 Pacing: `time_scale` simulated seconds per wall second; 0 runs as fast as the CPU allows, each
 update stepping the simulation until 70 % of the period's wall time is used.
@@ -124,6 +125,7 @@ class JugglerDevice:
         self._state: Publisher[RigState] | None = None
         self._outcome: Publisher[RigEvent] | None = None
         self._stop = threading.Event()
+        self._stop_reason = ""  # why it was stopped, for the summary's `stopped`
         self._t0 = 0.0
         self._sim_t0 = 0.0
         self._next_publish = 0.0
@@ -133,13 +135,20 @@ class JugglerDevice:
     def attach(self, bus: Bus, cell: str, now: float) -> None:
         self._state = bus.publisher(key(cell, self.name, RIG_STATE), RigState)
         self._outcome = bus.publisher(key(cell, self.name, OUTCOME), RigEvent)
-        bus.subscribe(f"cellctl/{cell}/*/{ESTOP}", EStop, lambda _m: self._stop.set())
+        bus.subscribe(f"cellctl/{cell}/*/{ESTOP}", EStop, self._on_estop)
         bus.subscribe(f"cellctl/{cell}/*/{COMMAND}", Command, self._on_command)
         self._t0 = self._next_publish = now
         self._sim_t0 = self.campaign.rig.t
 
+    def _on_estop(self, message: EStop) -> None:
+        self._stop_reason = self._stop_reason or f"estop: {message.reason}"
+        self._stop.set()
+
     def _on_command(self, message: Command) -> None:
         if message.action == "stop":
+            self._stop_reason = self._stop_reason or (
+                f"stop command from {message.source or 'someone'}"
+            )
             self._stop.set()
 
     # ---- the loop ------------------------------------------------------------------------
@@ -201,7 +210,10 @@ class JugglerDevice:
             return
         assert self._outcome is not None
         self._publish_outcomes(now)
-        detail = json.dumps(self.campaign.report())
+        report = self.campaign.report()
+        if report["stopped_early"]:
+            report["stopped"] = self._stop_reason or "the process was asked to stop"
+        detail = json.dumps(report)
         self._outcome.put(RigEvent(stamp=now, event="summary", detail=detail))
         self._summarized = True
 

@@ -1,0 +1,65 @@
+"""A rig stopped by an e-stop ends the run saying so: the rig's process exits 0 (it left in a
+safe state), and the daemon had counted that as its trials done — "ended by task done", exit 0
+and, for the pendulum, every target met after an e-stop during the hold."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pytest
+from tests.ports import free_port_block
+
+from cellctl.bus.keys import key
+from cellctl.bus.messages import EStop
+from cellctl.cell.config import load_cell
+from cellctl.cell.daemon import PhaseControl
+from cellctl.cell.run import RunOptions, run_cell
+from cellctl.devices.streams import ESTOP
+
+ROOT = Path(__file__).resolve().parents[2]
+PENDULUM = """
+[cell]
+name = "pendulum-estop"
+
+[pendulum]
+swing_ups = ["pendulum_energy"]
+stabilisers = ["lqg"]
+hold_s = 30.0
+tip_mass_changes = [0.0]
+"""
+
+
+def estop_after_first_trial(rig: str) -> Any:
+    """Press the e-stop once the rig has reported its first trial (the pendulum: during the
+    LQG hold that follows the swing-up)."""
+    sent: list[bool] = []
+
+    def faults(control: PhaseControl) -> None:
+        if not sent and control.watch.trials.get(rig, 0) >= 1:
+            estop = control.bus.publisher(key(control.cell, "test", ESTOP), EStop)
+            estop.put(EStop(stamp=1.0, reason="test pressed the e-stop"))
+            sent.append(True)
+
+    return faults
+
+
+@pytest.mark.parametrize("rig", ["pendulum", "juggler"])
+def test_an_estopped_rig_ends_the_run_stopped_not_task_done(tmp_path: Path, rig: str) -> None:
+    if rig == "pendulum":
+        path = tmp_path / "pendulum.toml"
+        path.write_text(PENDULUM)
+        cell = load_cell(path)
+    else:
+        cell = load_cell(ROOT / "cells" / "juggler.toml").with_rig_settings(rig, throws=50)
+    cell = cell.with_port(free_port_block())
+    options = RunOptions(run_dir=tmp_path, progress=False)
+    report = run_cell(cell, options, faults=estop_after_first_trial(rig))
+    assert report["ended_by"] == f"{rig} stopped: estop: test pressed the e-stop", report
+    section = report[rig]
+    assert section["stopped"] == "estop: test pressed the e-stop"
+    assert section["stopped_early"] is True
+    if rig == "pendulum":
+        assert (section["trials_run"], section["trials_planned"]) == (1, 2)
+        assert section["targets_met"] is False
+        assert section["cases"]["nominal"]["targets"]["hold_30s_mse_no_rail"] is False
