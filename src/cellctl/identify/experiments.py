@@ -43,6 +43,8 @@ from cellctl.identify.derivatives import SAVGOL_WINDOW_S, quantum, savgol
 from cellctl.identify.runs import Run, save_run
 
 STEADY_TAIL_S = 0.5  # [s] the steady-state velocity is the mean over this last part of a hold
+MIN_CURVE_POINTS = 4  # steady-state points per direction a friction-curve fit needs
+SETTLED_TOLERANCE = 0.01  # [1] a tail's two halves whose mean velocities differ more: unsettled
 V_MIN = 0.1  # [unit/s] friction-curve points slower than this are at rest (the report's min_ssw)
 DELTA_BOUNDS = (0.2, 4.0)  # [1] range of a fitted power-law exponent
 VELOCITY_CUTOFF_HZ = 60.0  # [Hz] low-pass on the encoder difference for the servo's D term
@@ -225,12 +227,16 @@ def steady_state_curve(runs: Sequence[Run], *, tail_s: float = STEADY_TAIL_S) ->
     The velocity is the mean of the backward difference over the last tail_s [s], i.e.
     (q[-1] − q[-1 − m])/(m·dt) with m = tail_s/dt: the juggler's "average of the last 100
     samples" (0.1 s at 1 kHz), longer by default because the mean of a quantized position's
-    difference resolves one count per tail. The tail must lie inside the held level.
+    difference resolves one count per tail. The tail must lie inside the held level, and the
+    velocity must have settled there: a run whose two tail halves' mean velocities differ by
+    more than two encoder counts per half plus SETTLED_TOLERANCE of the speed is refused, with
+    every such level named (a frictionless axis, or a hold short against the time constant
+    J/b, had printed a "steady" velocity and a friction fit to it).
     """
-    levels, velocities = [], []
+    levels, velocities, unsettled = [], [], []
     for run in runs:
         m = round(tail_s / run.dt)
-        if not 1 <= m < len(run):
+        if not 2 <= m < len(run):
             raise ExperimentError(
                 f"run {run.name}: tail_s = {tail_s} s is {m} samples of {len(run)}"
             )
@@ -243,8 +249,39 @@ def steady_state_curve(runs: Sequence[Run], *, tail_s: float = STEADY_TAIL_S) ->
             )
         levels.append(float(run.u[-1]))
         velocities.append(float((run.q[-1] - run.q[-1 - m]) / (m * run.dt)))
+        drift = _tail_drift(run, m)
+        if drift is not None:
+            unsettled.append(
+                f"level {levels[-1]:+.4g} ({run.name}) {velocities[-1]:+.4g}, change {drift:+.3g}"
+            )
+    if unsettled:
+        raise ExperimentError(
+            f"the velocity has not settled at {len(unsettled)} of {len(runs)} levels (its mean "
+            f"over the last {tail_s:g} s (--tail), and how much the tail's second half is "
+            f"faster than its first, per s): {'; '.join(unsettled)}. A steady-state curve "
+            "needs a steady velocity: hold each level longer (--hold), or leave out levels "
+            "that never settle (an axis with too little friction to hold a speed, or under "
+            "gravity, has none)"
+        )
     order = np.argsort(levels, kind="stable")
     return SteadyState(np.asarray(levels)[order], np.asarray(velocities)[order])
+
+
+def _tail_drift(run: Run, m: int) -> float | None:
+    """The change [unit/s] of the mean velocity from the first half of the last m samples to the
+    second, when it exceeds what the encoder resolves plus SETTLED_TOLERANCE of the speed;
+    None for a settled tail. Each half's mean velocity is off by less than one count over its
+    duration (the difference of two floored readings), so the halves differ by less than two
+    counts when the axis is settled."""
+    half = m // 2
+    q, span = run.q, half * run.dt
+    later = (q[-1] - q[-1 - half]) / span
+    earlier = (q[-1 - half] - q[-1 - 2 * half]) / span
+    drift = float(later - earlier)
+    resolved = 2.0 * quantum(q) / span
+    if abs(drift) <= resolved + SETTLED_TOLERANCE * abs(0.5 * (later + earlier)):
+        return None
+    return drift
 
 
 class DirectionFit(NamedTuple):
@@ -298,7 +335,9 @@ def fit_friction_curve(
     on a curved friction-ID plot it can be negative, the report's own symptom ("the best fit
     line placed the Coulomb friction at a negative value"). power=True also fits one exponent
     shared by both directions (viscous_power has one), by nonlinear least squares with fc,
-    b ≥ 0.
+    b ≥ 0. Each direction needs MIN_CURVE_POINTS points, twice its unknowns, so that the RMS
+    tests the curve rather than an exact solve; a linear slope b < 0 (torque falling with
+    speed: no friction curve, e.g. levels under gravity) is refused.
     """
     u, v = np.asarray(levels, dtype=np.float64), np.asarray(velocities, dtype=np.float64)
     if u.shape != v.shape or u.ndim != 1:
@@ -307,11 +346,11 @@ def fit_friction_curve(
     picks = []
     for d, label in ((1.0, "positive"), (-1.0, "negative")):
         m = (np.sign(v) == d) & (np.sign(tau) == d) & (d * v > v_min) & (d * v < v_max)
-        need = 3 if power else 2
-        if int(m.sum()) < need:
+        if int(m.sum()) < MIN_CURVE_POINTS:
             raise ExperimentError(
                 f"fit_friction_curve: {int(m.sum())} {label} points with {v_min} < |v| < "
-                f"{v_max}; need at least {need}"
+                f"{v_max}; need at least {MIN_CURVE_POINTS} (twice the Coulomb and viscous "
+                "unknowns of a direction: fewer would be solved exactly, whatever the curve)"
             )
         picks.append((np.abs(v[m]), np.abs(tau[m])))
 
@@ -321,6 +360,13 @@ def fit_friction_curve(
 
     starts = [line(s, t) for s, t in picks]
     if not power:
+        sides = zip(("+", "−"), starts, strict=True)
+        falling = [f"{label} {b:.4g}" for label, (_, b) in sides if b < 0.0]
+        if falling:
+            raise ExperimentError(
+                f"fit_friction_curve: the torque falls as the speed rises (viscous slope "
+                f"{', '.join(falling)}): these points are not a steady-state friction curve"
+            )
         fits = [(fc, b, 1.0) for fc, b in starts]
     else:
         v_ref = float(np.median(np.concatenate([s for s, _ in picks])))  # conditions b
