@@ -63,3 +63,16 @@ def test_an_estopped_rig_ends_the_run_stopped_not_task_done(tmp_path: Path, rig:
         assert (section["trials_run"], section["trials_planned"]) == (1, 2)
         assert section["targets_met"] is False
         assert section["cases"]["nominal"]["targets"]["hold_30s_mse_no_rail"] is False
+
+
+def test_a_rig_stopped_by_the_daemon_says_why(tmp_path: Path) -> None:
+    """The daemon's stop (here --duration; Ctrl-C alike) reached the rig as "stop command from
+    daemon", without the reason; its summary now carries it, and nothing is claimed met."""
+    path = tmp_path / "pendulum.toml"
+    path.write_text(PENDULUM)
+    cell = load_cell(path).with_port(free_port_block())
+    report = run_cell(cell, RunOptions(run_dir=tmp_path, progress=False, duration=1.0))
+    assert report["ended_by"] == "duration 1 s reached", report
+    section = report["pendulum"]
+    assert section["stopped"] == "stop command from daemon: duration 1 s reached"
+    assert section["stopped_early"] is True and section["targets_met"] is False

@@ -342,7 +342,9 @@ def _supervise(
                     asked_stop = f"the robot did not start in {START_TIMEOUT:.0f} s"
                 if asked_stop is not None:
                     logger.info("stopping the cell: %s", asked_stop)
-                    commands.put(Command(stamp=now, action="stop", source="daemon"))
+                    # the why in `source`: a rig's summary says "stop command from <source>"
+                    source = f"daemon: {asked_stop}"
+                    commands.put(Command(stamp=now, action="stop", source=source))
                     asked_at = now
             else:
                 if (robot_at_rest or mode == "starting") and not rigs:
