@@ -4,8 +4,11 @@ not after a run or a calibration is done and lost."""
 
 from __future__ import annotations
 
+import json
 import os
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from cellctl.errors import ConfigError
 
@@ -43,3 +46,25 @@ def check_plot(path: Path | None, option: str = "--plot") -> None:
             f"{option} {path}: matplotlib cannot write {path.suffix!r} figures "
             f"(formats: {', '.join(sorted(formats))})"
         )
+
+
+def write_json(data: Any, path: Path, option: str) -> None:
+    """Write `data` as JSON to `path` (given as `option`), making its folders; a failure is a
+    ConfigError naming the option and the path, not a traceback."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+    except OSError as error:
+        raise ConfigError(f"{option} {path}: cannot write it: {error.strerror}") from None
+
+
+def draw_figure(draw: Callable[[Path], object], path: Path, option: str = "--plot") -> str | None:
+    """Draw a figure with `draw(path)`, making its folders. A figure comes after the report it
+    illustrates and must never cost it: a failure is returned as text (None: drawn), for the
+    command to print, or to put in the report, before it ends."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        draw(path)
+    except (OSError, ValueError) as error:  # ValueError: a format matplotlib does not know
+        return f"{option} {path}: cannot write the figure: {error}"
+    return None

@@ -7,6 +7,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from cellctl.cli.outputs import check_output
+from cellctl.errors import ConfigError
 from cellctl.robots import load_arm
 
 
@@ -20,9 +22,14 @@ def register(sub: Any) -> None:
 
 
 def _urdf(args: argparse.Namespace) -> int:
+    check_output(args.output, "-o")
     text = load_arm(args.robot).urdf()
     if args.output is None:
         sys.stdout.write(text)
-    else:
+        return 0
+    try:
+        args.output.parent.mkdir(parents=True, exist_ok=True)
         args.output.write_text(text, encoding="utf-8")
+    except OSError as error:  # a full disk, a device that refuses writes
+        raise ConfigError(f"-o {args.output}: cannot write it: {error.strerror}") from None
     return 0

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
+import sys
 from pathlib import Path
 from typing import Any
 
+from cellctl.cli.outputs import check_output, check_plot, draw_figure, write_json
 from cellctl.effects import load_axis_model
 from cellctl.study.rigs import RIGS, load_rig
 
@@ -44,16 +45,28 @@ def _fmt(x: float | None, digits: str) -> str:
 def _friction_compensation(args: argparse.Namespace) -> int:
     from cellctl.study.friction_study import StudyOptions, run_study
 
+    check_output(args.report, "--report")  # before the study's 20 s, not after them
+    check_plot(args.plot)
     rig = load_rig(args.rig)
     model = load_axis_model(args.model) if args.model else None
     options = StudyOptions.quick() if args.quick else StudyOptions()
     result = run_study(rig, model=model, options=options, progress=not args.quiet)
     rep = result.report
-    args.report.write_text(json.dumps(rep, indent=2) + "\n", encoding="utf-8")
-    if args.plot:
-        from cellctl.study.plot import plot_study
+    write_json(rep, args.report, "--report")
+    _print_tables(rep)
+    print(f"study: {rep['seconds']['total']:.1f} s; report: {args.report}")
+    if args.plot is None:
+        return 0
+    from cellctl.study.plot import plot_study  # the report and the tables are out first
 
-        plot_study(result, args.plot)
+    failed = draw_figure(lambda path: plot_study(result, path), args.plot)
+    if failed is not None:
+        print(f"cellctl: {failed}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _print_tables(rep: dict[str, Any]) -> None:
     for key, table in rep["tables"].items():
         print(f"{key}: {table['what']}")
         print(
@@ -82,5 +95,3 @@ def _friction_compensation(args: argparse.Namespace) -> int:
         works, well = eff[key]["works_range_hz"], eff[key]["works_well_range_hz"]
         span = "nowhere" if works is None else f"{works[0]:.3g}–{works[1]:.3g} Hz"
         print(f"dither on {label}: works {span}, works well {well[0]:.3g}–{well[1]:.3g} Hz")
-    print(f"study: {rep['seconds']['total']:.1f} s; report: {args.report}")
-    return 0
