@@ -19,12 +19,13 @@ from cellctl.estimation.jacobian_base import (
     JacobianEstimator,
     frobenius_error,
 )
+from cellctl.estimation.jacobian_model import ModelCorrectedJacobian
 from cellctl.estimation.jacobian_recursive import BroydenJacobian, RlsJacobian
 from cellctl.estimation.jacobian_window import WindowedJacobian
 from cellctl.geometry import pitch_roll_target, rot_x, rot_z
 from cellctl.robots import load_arm
 from cellctl.sensors.tip_lps import SimulatedTipLps, TipLpsSpec
-from cellctl.study.lps_drawing_truth import TruthArm
+from cellctl.study.lps_drawing_truth import Miscalibration, TruthArm
 
 AMPLITUDE = np.array([0.002, 0.002, 0.002, 0.006, 0.015])  # [rad]
 FREQUENCY = np.array([5.3, 7.1, 8.9, 6.1, 9.7])  # [Hz]
@@ -90,6 +91,46 @@ def test_broyden_corrects_a_wrong_prior(recording: dict[str, np.ndarray]) -> Non
     assert after.max() < 0.1, f"Broyden error after 1 s: max {after.max():.3f}"
 
 
+def test_the_model_correction_beats_a_wrong_model(recording: dict[str, np.ndarray]) -> None:
+    """The model puts the tip reflector 15 mm short of where it is (a mounting error, what
+    estimation is for): its Jacobian alone is about 4 % off; the corrected estimate, learning
+    only the model's error from the motion, must end well inside that."""
+    arm = load_arm("crs-a255")
+    wrong = TruthArm(arm.geometry, Miscalibration(d5=0.002 - 0.015))
+
+    def model(q: np.ndarray) -> np.ndarray:
+        J: np.ndarray = R_SB @ wrong.jacobian(q)
+        return J
+
+    est = ModelCorrectedJacobian(np.zeros((3, 5)), stride=4, correction_window=200)
+    est.set_model(model)
+    errors, model_errors = [], []
+    for q, p, J in zip(recording["q"], recording["p"], recording["J"], strict=True):
+        est.update(q, p)
+        errors.append(frobenius_error(est.J, J))
+        model_errors.append(frobenius_error(model(q), J))
+    after = recording["t"] >= 1.0
+    e, e_model = np.array(errors)[after], np.array(model_errors)[after]
+    assert e_model.min() > 0.03  # the model alone is wrong by more than the target's share
+    assert e.max() < 0.5 * e_model.min(), f"corrected {e.max():.4f}, model {e_model.min():.4f}"
+
+
+def test_the_model_correction_keeps_the_model_where_nothing_moves() -> None:
+    """Only joints 1 and 2 move: columns 3–5 are the model's, 1–2 the data's."""
+    rng = np.random.default_rng(2)
+    J_true = rng.normal(size=(3, 5))
+    J_model = J_true + 0.1 * rng.normal(size=(3, 5))
+    est = ModelCorrectedJacobian(np.zeros((3, 5)), correction_window=100, ridge=1e-4)
+    est.set_model(lambda q: J_model)
+    for k in range(300):
+        q = np.zeros(5)
+        q[:2] = 0.01 * np.array([math.sin(0.3 * k), math.cos(0.23 * k)])
+        report = est.update(q, J_true @ q)
+    np.testing.assert_allclose(report.J[:, 2:], J_model[:, 2:], atol=1e-6)
+    assert np.linalg.norm(report.J[:, :2] - J_true[:, :2]) < 0.02
+    assert not report.trusted
+
+
 @pytest.mark.parametrize(
     "make",
     [
@@ -149,6 +190,10 @@ def test_estimate_is_a_read_only_copy() -> None:
             "f must",
         ),
         (lambda: frobenius_error(np.zeros((2, 2)), np.zeros((2, 3))), "shapes differ"),
+        (
+            lambda: ModelCorrectedJacobian(np.zeros((2, 3)), correction_window=0),
+            "correction_window",
+        ),
     ],
 )
 def test_bad_input_is_named(call: object, match: str) -> None:

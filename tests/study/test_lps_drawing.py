@@ -50,6 +50,32 @@ def test_the_jacobian_starts_unknown_and_is_learnt(short_run: dict[str, Any]) ->
     assert e[t >= 1.0].max() <= 0.05
 
 
+def test_the_report_sets_the_prior_alone_beside_the_estimate(short_run: dict[str, Any]) -> None:
+    """On the committed cell the model prior (turned by the exploration's rotation) is already
+    within 1 %; the estimate is no worse than it, and the report says both."""
+    r = short_run
+    assert r["estimator"] == "model+correction"
+    assert r["jacobian_prior_error_max_after_1s"] < 0.01
+    assert r["jacobian_error_max_after_1s"] < 0.01
+    assert r["jacobian_error_median_after_1s"] <= r["jacobian_prior_error_median_after_1s"]
+
+
+def test_estimation_beats_a_wrong_prior() -> None:
+    """The tip reflector 15 mm further out than the robot file says (a mounting error): the
+    model prior is about 4 % off, and the estimate from the motion must do clearly better."""
+    tables = load_cell_tables(CELL)
+    tables["cell"]["duration_s"] = SHORT
+    tables["miscalibration"]["d5_mm"] = 15.0
+    r = run_lps_drawing(tables, base_dir=CELL.parent, source=str(CELL))
+    prior_max, prior_median = (
+        r["jacobian_prior_error_max_after_1s"],
+        r["jacobian_prior_error_median_after_1s"],
+    )
+    assert prior_median > 0.03
+    assert r["jacobian_error_median_after_1s"] < 0.85 * prior_median, r
+    assert r["jacobian_error_max_after_1s"] < 0.9 * prior_max, r
+
+
 def test_model_based_is_accurate_on_a_calibrated_arm() -> None:
     """Without the miscalibration the model-based mapping draws well: its error in the study is
     the miscalibration's, not the mapping's."""
@@ -106,7 +132,7 @@ def test_the_cell_file_parses_to_its_documented_values() -> None:
     [
         ({"servos": {}}, r"unknown table.*servos.*valid: cell"),
         ({"servo": {"gain": 1.0}}, r"\[servo\] gain: unknown key; valid: .*position_gain"),
-        ({"estimator": {"kind": "kalman"}}, r"estimator kind 'kalman'; valid: windowed\+model"),
+        ({"estimator": {"kind": "kalman"}}, r"estimator kind 'kalman'; valid: model\+correction"),
         ({"plotter": {"motion": {"kind": "spin"}}}, r"\[plotter.motion\] kind: 'spin'; valid"),
         ({"lps": {"rate_hz": "fast"}}, r"\[lps\] rate_hz: expected a number"),
         ({"world": {"X_BS": {"xyz": [0, 0, 0]}}}, r"\[world.X_BS\] xyz: unknown key"),

@@ -7,7 +7,8 @@ R_SB that best carries the model's linear Jacobian J_B(q) onto it is the orthogo
 (Kabsch) solution of min ‖Ĵ_S − R·J_B‖_F over rotations. R̂_SB·J_B(q) is then a prior that
 follows the configuration: the model's geometry is a few millimetres off, so the prior is about
 1 % off in shape, where an estimate held from the past drifts by 20–40 % as the arm moves across
-the palette. An estimator regularised towards it (`WindowedJacobian.set_prior`) takes the data
+the palette. An estimator regularised towards it (`WindowedJacobian.set_prior`, or
+`ModelCorrectedJacobian`, which learns only the prior's error) takes the data
 where the motion excites them and the model where it does not.
 """
 

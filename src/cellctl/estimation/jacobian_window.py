@@ -69,13 +69,18 @@ class WindowedJacobian(JacobianEstimator):
         self._dq.append(dq)
         self._df.append(df)
         DQ, DF = np.array(self._dq).T, np.array(self._df).T  # (n, w), (m, w)
-        rho = len(self._dq) * self.ridge**2
+        rho = self._ridge_weight()
         lhs = DQ @ DQ.T + rho * np.eye(self.n)
         prior = self._J if self._prior is None else self._prior
         rhs = DF @ DQ.T + rho * prior
         # lhs is symmetric positive definite (ρ > 0) or at worst singular (ρ = 0, too few
         # increments): lstsq then gives the minimum-norm J, DF·DQ⁺ itself.
         self._J = np.linalg.lstsq(lhs, rhs.T, rcond=None)[0].T
+
+    def _ridge_weight(self) -> float:
+        """ρ: the window's increments times ridge², so that the pull is the same for a full
+        window as for a part-filled one, relative to the data it holds."""
+        return len(self._dq) * self.ridge**2
 
     def _report(self) -> tuple[float, float, float]:
         if not self._dq:

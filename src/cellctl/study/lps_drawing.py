@@ -22,7 +22,10 @@ Figures, over the pen-down part of the task after `settle_s` from the first touc
 ink), `model_based_rms_3d_mm` the model run's distance from the point it commands (the path
 pressed f*/k̂ into the paper; height included, where most of the miscalibration shows),
 `force_rms_n` the true contact force's RMS deviation from the setpoint, and the Jacobian's
-relative Frobenius error against the truth arm's R_SB·J_true(q) at every LPS sample.
+relative Frobenius error against the truth arm's R_SB·J_true(q) at every LPS sample, for the
+estimate in use (`jacobian_error_*`) and for the model prior alone, R̂_SB·J_model(q) with the
+rotation learnt in the exploration (`jacobian_prior_error_*`): what the motion data add is the
+difference between the two, and on the committed cell it is nothing.
 """
 
 from __future__ import annotations
@@ -41,6 +44,7 @@ from numpy.typing import NDArray
 from cellctl.control.sensor_hybrid import HybridInput, HybridServo, HybridServoSpec
 from cellctl.errors import ConfigError
 from cellctl.estimation.jacobian_base import JacobianEstimator, frobenius_error
+from cellctl.estimation.jacobian_model import ModelCorrectedJacobian
 from cellctl.estimation.jacobian_prior import fit_rotation
 from cellctl.estimation.jacobian_recursive import BroydenJacobian, RlsJacobian
 from cellctl.estimation.jacobian_window import WindowedJacobian
@@ -51,7 +55,7 @@ from cellctl.robots import ROBOTS_DIR, Arm, load_arm
 from cellctl.study.lps_drawing_world import World, WorldSpec
 from cellctl.tasks import TimedPath, load_task
 
-ESTIMATORS = ("windowed+model", "windowed", "rls", "broyden", "analytic")
+ESTIMATORS = ("model+correction", "windowed+model", "windowed", "rls", "broyden", "analytic")
 Progress = Callable[[str, float], None]  # (phase, fraction done in [0, 1])
 Series = NDArray[Any]  # a trace's column: times, points, flags
 
@@ -68,19 +72,28 @@ class Exploration:
 
 @dataclass(frozen=True)
 class EstimatorSpec:
-    kind: str = "windowed+model"  # one of ESTIMATORS; "analytic": the model's, R_SB registered
+    kind: str = "model+correction"  # one of ESTIMATORS; "analytic": the model's, R_SB registered
     ridge: float = 1e-3  # [rad] windowed: an RMS increment below this counts as unexcited
     stride: int = 4  # [samples] between the ends of an increment
     window: int = 20  # [increments] windowed least squares: 0.1 s at 200 Hz, short because the
     # Jacobian changes by about 30 %/s as the arm crosses the palette
     forgetting: float = 0.98  # [-] RLS, Broyden's trust report
     gain: float = 0.5  # [-] Broyden
+    correction_window: int = 200  # [increments] model+correction: 1 s at 200 Hz
 
     def __post_init__(self) -> None:
         if self.kind not in ESTIMATORS:
             raise ConfigError(f"estimator kind {self.kind!r}; valid: {', '.join(ESTIMATORS)}")
 
     def build(self, J0: Array) -> JacobianEstimator:
+        if self.kind == "model+correction":
+            return ModelCorrectedJacobian(
+                J0,
+                window=self.window,
+                correction_window=self.correction_window,
+                stride=self.stride,
+                ridge=self.ridge,
+            )
         if self.kind.startswith("windowed"):
             return WindowedJacobian(J0, window=self.window, stride=self.stride, ridge=self.ridge)
         if self.kind == "broyden":
@@ -168,6 +181,16 @@ def _figures(trace: dict[str, Series], setpoint: float, settle: float) -> dict[s
     }
 
 
+def _turned_model(arm: Arm, R_SB: Array) -> Callable[[Array], Array]:
+    """The model's tip Jacobian turned into S: q (5,) [rad] -> R̂_SB·J_model(q) (3, 5)."""
+
+    def model(q: Array) -> Array:
+        J: Array = R_SB @ arm.jacobian(q)[:3]
+        return J
+
+    return model
+
+
 def _start_pose(arm: Arm, world_spec: WorldSpec, task: _Task) -> Array:
     X_BP = world_spec.X_BW @ world_spec.motion.X_WP(0.0)
     p, _ = task.at(0.0)
@@ -226,6 +249,7 @@ def run_sensor_based(
     j_t: list[float] = []
     j_err: list[float] = []
     j_cond: list[float] = []
+    j_prior_err: list[float] = []  # the prior alone, R̂_SB·J_model(q): nan before it is fitted
     h = 1e-3  # [s] central difference of the moving path target
 
     def target_S(t: float) -> Array:
@@ -240,24 +264,30 @@ def run_sensor_based(
         for sample in world.arrived():
             palette.update(sample.stamp, sample.X_SP @ inverse(ws.X_RP))
             q_s = encoders[round(sample.stamp / world.dt)]
-            if prior_R is not None and isinstance(estimator, WindowedJacobian):
-                estimator.set_prior(prior_R @ arm.jacobian(q_s)[:3])
+            J_prior = None if prior_R is None else prior_R @ arm.jacobian(q_s)[:3]
+            if with_model and isinstance(estimator, WindowedJacobian):
+                estimator.set_prior(J_prior)
             report = estimator.update(q_s, sample.p_S)
             J_true = R_SB @ world.truth.jacobian(q_s)
             J_S = R_SB @ arm.jacobian(q_s)[:3] if analytic else report.J
             j_t.append(sample.stamp)
             j_err.append(frobenius_error(J_S, J_true))
+            j_prior_err.append(math.nan if J_prior is None else frobenius_error(J_prior, J_true))
             j_cond.append(report.condition)
-            if with_model and prior_R is None and t < ex.duration_s - ex.ramp_s:
+            # The rotation is fitted for every estimator, so that the report can set the prior
+            # alone beside whatever the estimator learns; only "+model" regresses towards it.
+            if prior_R is None and t < ex.duration_s - ex.ramp_s:
                 recent.append((q_s, sample.p_S))
                 if len(recent) == recent.maxlen:
                     (qa, pa), (qb, pb) = recent[0], recent[-1]
                     moved_S.append(pb - pa)
                     moved_B.append(arm.jacobian(0.5 * (qa + qb))[:3] @ (qb - qa))
-            elif with_model and prior_R is None:
+            elif prior_R is None:
                 # The exploration's full swing is over: the rotation that best carries the
                 # model's predicted tip increments onto the measured ones turns the model into S.
                 prior_R = fit_rotation(np.array(moved_S).T, np.array(moved_B).T)
+                if isinstance(estimator, ModelCorrectedJacobian):
+                    estimator.set_model(_turned_model(arm, prior_R))
             if t < ex.duration_s:
                 continue
             path, down = task.at(sample.stamp)
@@ -291,6 +321,7 @@ def run_sensor_based(
     result["jacobian_t"] = np.array(j_t)
     result["jacobian_error"] = np.array(j_err)
     result["jacobian_condition"] = np.array(j_cond)
+    result["jacobian_prior_error"] = np.array(j_prior_err)
     return result
 
 
@@ -310,6 +341,7 @@ def run_setup(setup: LpsDrawingSetup, progress: Progress | None = None) -> dict[
     fs = _figures(sensor, f_star, setup.settle_s)
     jt, je = sensor["jacobian_t"], sensor["jacobian_error"]
     after = je[jt >= 1.0]
+    prior_after = sensor["jacobian_prior_error"][jt >= 1.0]
     report: dict[str, Any] = {
         "model_based_rms_mm": fm["rms_mm"],
         "model_based_max_mm": fm["max_mm"],
@@ -326,6 +358,10 @@ def run_setup(setup: LpsDrawingSetup, progress: Progress | None = None) -> dict[
         "jacobian_error_at_1s": float(np.interp(1.0, jt, je)),
         "jacobian_error_max_after_1s": float(after.max()) if after.size else math.nan,
         "jacobian_error_median_after_1s": float(np.median(after)) if after.size else math.nan,
+        "jacobian_prior_error_max_after_1s": float(prior_after.max()) if after.size else math.nan,
+        "jacobian_prior_error_median_after_1s": (
+            float(np.median(prior_after)) if after.size else math.nan
+        ),
         "simulated_s": float(task.end),
         "wall_s": wall,
         "targets": {

@@ -16,7 +16,7 @@ choices. Units are in the key names where they are not SI (`_mm`, `_deg`).
     [force_sensor]   rate_hz, latency_s, noise_n, bias_n, seed
     [contact]        stiffness, damping, friction, slip_velocity
     [servo]          `HybridServoSpec` fields; dither_hz = [2]; singular_region, damping_max
-    [estimator]      kind, stride, window, ridge, forgetting, gain
+    [estimator]      kind, stride, window, correction_window, ridge, forgetting, gain
     [exploration]    duration_s, amplitude_deg = [5], frequency_hz = [5], ramp_s
 """
 
@@ -251,6 +251,7 @@ def _parse(
         kind=est.text("kind", e0.kind),
         stride=est.integer("stride", e0.stride),
         window=est.integer("window", e0.window),
+        correction_window=est.integer("correction_window", e0.correction_window),
         ridge=est.number("ridge", e0.ridge),
         forgetting=est.number("forgetting", e0.forgetting),
         gain=est.number("gain", e0.gain),
