@@ -14,6 +14,11 @@ import math
 
 from cellctl.errors import ConfigError
 
+# Servo ticks of the arm one command may simulate (demo ellipse, demo fixtureless, bench
+# servo): the seed's 10 kHz for 2 laps is 80,000; at 11,000 ticks a second (IK and ruckig every
+# tick) 2e7 is half an hour. `demo ellipse --laps 1e6` had asked for 30 GiB.
+MAX_SERVO_TICKS = 2e7
+
 
 def _number(text: str) -> float:
     try:

@@ -12,7 +12,21 @@ from cellctl.bench import idle_cost as idle_cost_bench
 from cellctl.bench import kin as kin_bench
 from cellctl.bench import servo as servo_bench
 from cellctl.bench import sindy_baseline
+from cellctl.cli.arguments import (
+    MAX_SERVO_TICKS,
+    check_budget,
+    nonnegative_float,
+    positive_float,
+    positive_int,
+)
+from cellctl.errors import ConfigError
 from cellctl.robots import load_arm
+
+MIN_SERVO_TICKS = 10  # a median and percentiles of the tick need a few
+# The diagnosis cuts a run into 1 s blocks of three roles (fit, select, test) and trims the
+# derivative windows at its ends: 2-3 s runs fail with "no complete shooting window fits in a
+# test block", 4 s runs are diagnosed.
+MIN_DIAGNOSE_SECONDS = 4.0  # [s]
 
 
 def register(sub: Any) -> None:
@@ -22,16 +36,19 @@ def register(sub: Any) -> None:
         "kin", help="FK, Jacobian and IK: per call, batched, against pinocchio and DLS IK"
     )
     k.add_argument("--robot", default="crs-a255")
-    k.add_argument("--batch", type=int, default=100_000, help="targets per batched call")
-    k.add_argument("--calls", type=int, default=3000, help="timed single calls per row")
+    k.add_argument("--batch", type=positive_int, default=100_000, help="targets per batched call")
+    k.add_argument("--calls", type=positive_int, default=3000, help="timed single calls per row")
     k.add_argument(
-        "--dls-targets", type=int, default=300, help="targets for the numerical IK baseline"
+        "--dls-targets",
+        type=positive_int,
+        default=300,
+        help="targets for the numerical IK baseline",
     )
     k.set_defaults(run=_kin)
     s = bsub.add_parser("servo", help="one servo tick (encoders, PD, ABA step) on the ellipse task")
     s.add_argument("--robot", default="crs-a255")
-    s.add_argument("--rate", type=float, default=10_000.0, help="servo rate [Hz]")
-    s.add_argument("--seconds", type=float, default=2.0, help="simulated time [s]")
+    s.add_argument("--rate", type=positive_float, default=10_000.0, help="servo rate [Hz]")
+    s.add_argument("--seconds", type=positive_float, default=2.0, help="simulated time [s]")
     s.set_defaults(run=_servo)
     d = bsub.add_parser(
         "diagnose",
@@ -39,14 +56,19 @@ def register(sub: Any) -> None:
     )
     d.add_argument(
         "--cases",
-        type=lambda text: [c.strip() for c in text.split(",") if c.strip()],
+        type=_cases,
         default=None,
         help=f"comma-separated cases (default: all of {', '.join(diagnose_bench.CASES)})",
     )
-    d.add_argument("--seconds", type=float, default=30.0, help="simulated length of each run [s]")
+    d.add_argument(
+        "--seconds",
+        type=positive_float,
+        default=30.0,
+        help=f"simulated length of each run [s], at least {MIN_DIAGNOSE_SECONDS:g}",
+    )
     d.add_argument(
         "--sindy-threshold",
-        type=float,
+        type=nonnegative_float,
         default=None,
         help="STLSQ threshold of the baseline (default: the one the sweep chose)",
     )
@@ -74,6 +96,17 @@ def register(sub: Any) -> None:
     w.set_defaults(run=_idle_cost)
 
 
+def _cases(text: str) -> list[str]:
+    """Comma-separated case names, each once (an empty list had silently meant every case)."""
+    cases = [c.strip() for c in text.split(",") if c.strip()]
+    if not cases:
+        raise argparse.ArgumentTypeError(f"{text!r} names no case (leave --cases out for all)")
+    repeated = sorted({c for c in cases if cases.count(c) > 1})
+    if repeated:
+        raise argparse.ArgumentTypeError(f"{', '.join(repeated)} given more than once")
+    return cases
+
+
 def _kin(args: argparse.Namespace) -> int:
     arm = load_arm(args.robot)
     report = kin_bench.run(arm, batch=args.batch, calls=args.calls, dls_targets=args.dls_targets)
@@ -88,6 +121,19 @@ def _kin(args: argparse.Namespace) -> int:
 
 
 def _servo(args: argparse.Namespace) -> int:
+    ticks = args.seconds * args.rate
+    check_budget(
+        ticks,
+        MAX_SERVO_TICKS,
+        "servo ticks",
+        f"--seconds {args.seconds:g} × --rate {args.rate:g} Hz",
+        "a shorter --seconds or a lower --rate",
+    )
+    if int(ticks) < MIN_SERVO_TICKS:
+        raise ConfigError(
+            f"--seconds {args.seconds:g} at --rate {args.rate:g} Hz is {int(ticks)} servo ticks; "
+            f"the timing needs at least {MIN_SERVO_TICKS}"
+        )
     arm = load_arm(args.robot)
     report = servo_bench.run(arm, rate_hz=args.rate, seconds=args.seconds)
     print(f"cellctl bench servo — {arm.name} at {args.rate:,.0f} Hz, seed ellipse, friction on")
@@ -106,6 +152,20 @@ def _diagnose(args: argparse.Namespace) -> int:
         print(f"cellctl bench diagnose: {exc}")
         return 2
     names = [c.name for c in cases]
+    if args.seconds < MIN_DIAGNOSE_SECONDS:
+        raise ConfigError(
+            f"--seconds {args.seconds:g}: the diagnosis needs runs of at least "
+            f"{MIN_DIAGNOSE_SECONDS:g} s (its fit, select and test blocks are 1 s each)"
+        )
+    try:
+        return _diagnose_cases(args, names)
+    except ConfigError as error:  # the diagnosis's advice names model diagnose's options
+        raise ConfigError(
+            f"{error} [bench diagnose has no --block or --window: lengthen its runs with --seconds]"
+        ) from None
+
+
+def _diagnose_cases(args: argparse.Namespace, names: list[str]) -> int:
     if args.sweep:
         chosen = names if args.cases else list(diagnose_bench.SWEEP_CASES)
         sweep = diagnose_bench.sweep_threshold(chosen, seconds=args.seconds)

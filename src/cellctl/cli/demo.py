@@ -8,7 +8,13 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from cellctl.cli.arguments import check_budget, finite_float, nonnegative_float, positive_float
+from cellctl.cli.arguments import (
+    MAX_SERVO_TICKS,
+    check_budget,
+    finite_float,
+    nonnegative_float,
+    positive_float,
+)
 from cellctl.cli.outputs import check_output, check_plot, draw_figure, write_json
 from cellctl.control.arm_loop import ArmLoopConfig
 from cellctl.demo import plot_run, run_ellipse
@@ -19,9 +25,6 @@ from cellctl.planning.paths import Ellipse
 from cellctl.robots import load_arm
 from cellctl.sensors.tracker import TrackerSpec
 
-# Servo ticks a demo may take: the seed's 10 kHz for 2 laps is 80,000; at 11,000 ticks a second
-# (IK and ruckig every tick) 2e7 is half an hour. --laps 1e6 had asked for 30 GiB.
-MAX_SERVO_TICKS = 2e7
 MIN_SETPOINTS = 10  # the figures need a settled stretch after the start-up transient
 
 
