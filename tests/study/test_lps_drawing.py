@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from cellctl.errors import ConfigError
-from cellctl.study.lps_drawing import LpsDrawingSetup, run_setup
+from cellctl.study.lps_drawing import MIN_CONTACT_SHARE, LpsDrawingSetup, _figures, run_setup
 from cellctl.study.lps_drawing_config import parse_lps_drawing
 from cellctl.study.lps_drawing_run import CELLS_DIR, load_cell_tables, run_lps_drawing
 from cellctl.study.lps_drawing_truth import Miscalibration
@@ -74,6 +74,39 @@ def test_estimation_beats_a_wrong_prior() -> None:
     assert prior_median > 0.03
     assert r["jacobian_error_median_after_1s"] < 0.85 * prior_median, r
     assert r["jacobian_error_max_after_1s"] < 0.9 * prior_max, r
+
+
+def test_the_ink_is_where_the_pen_touches_the_paper() -> None:
+    """Pen down all along, in contact for the first tenth only: the ink error is that tenth's,
+    not the hovering nine tenths', and the contact share says 0.1."""
+    n = 100
+    tip = np.zeros((n, 3))
+    tip[10:, 0] = 0.001  # hovering 1 mm off the path
+    trace = {
+        "t": np.arange(n) * 1e-3,
+        "tip_P": tip,
+        "path_P": np.zeros((n, 3)),
+        "pen_down": np.ones(n, dtype=bool),
+        "force": np.where(np.arange(n) < 10, 1.0, 0.0),
+    }
+    f = _figures(trace, 1.0, 0.0)
+    assert f["contact_fraction"] == pytest.approx(0.1)
+    assert f["rms_mm"] == 0.0 and f["max_mm"] == 0.0
+    assert f["force_rms_n"] == pytest.approx(math.sqrt(0.9))
+    trace["force"] = np.zeros(n)  # never in contact: no ink to measure
+    f = _figures(trace, 1.0, 0.0)
+    assert f["contact_fraction"] == 0.0 and math.isnan(f["rms_mm"])
+
+
+def test_a_pen_that_barely_touches_fails_the_targets() -> None:
+    """A force sensor reading 5 N too high: the servo holds the pen off the paper."""
+    tables = load_cell_tables(CELL)
+    tables["cell"]["duration_s"] = SHORT
+    tables["force_sensor"]["bias_n"] = 5.0
+    r = run_lps_drawing(tables, base_dir=CELL.parent, source=str(CELL))
+    assert r["sensor_based_contact_fraction"] < 0.1
+    assert not r["targets"][f"sensor_based_contact_fraction >= {MIN_CONTACT_SHARE}"]
+    assert not all(r["targets"].values())
 
 
 def test_model_based_is_accurate_on_a_calibrated_arm() -> None:

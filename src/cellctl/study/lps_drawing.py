@@ -18,9 +18,12 @@ estimated Jacobian — in one process on a virtual clock, deterministic for its 
     the model's kinematics beyond the start pose and the joint limits.
 
 Figures, over the pen-down part of the task after `settle_s` from the first touch-down:
-`*_rms_mm` is the pen tip's in-plane distance from the path in the true palette frame (the
-ink), `model_based_rms_3d_mm` the model run's distance from the point it commands (the path
-pressed f*/k̂ into the paper; height included, where most of the miscalibration shows),
+`*_rms_mm` is the pen tip's in-plane distance from the path in the true palette frame over the
+pen-down samples where the pen touches the paper (the ink; a pen held off the paper counts
+for nothing), `*_contact_fraction` the share of the pen-down samples in contact (a target:
+at least `MIN_CONTACT_SHARE`), `model_based_rms_3d_mm` the model run's distance from the
+point it commands (the path pressed f*/k̂ into the paper; height included, where most of the
+miscalibration shows),
 `force_rms_n` the true contact force's RMS deviation from the setpoint, and the Jacobian's
 relative Frobenius error against the truth arm's R_SB·J_true(q) at every LPS sample, for the
 estimate in use (`jacobian_error_*`) and for the model prior alone, R̂_SB·J_model(q) with the
@@ -158,7 +161,18 @@ class _Task:
         return p, point.pen_down and self.start <= t
 
 
+MIN_CONTACT_SHARE = 0.95  # [-] of the pen-down time the pen must touch the paper (ink)
+
+
 def _figures(trace: dict[str, Series], setpoint: float, settle: float) -> dict[str, float]:
+    """The ink and force figures over the pen-down time after `settle`.
+
+    The ink is where the pen touches the paper: the in-plane error counts only the pen-down
+    samples in contact (a pen held above the paper draws nothing, however close to the path),
+    and `contact_fraction` says what share of the pen-down time that is. The force figures
+    count every pen-down sample: a lifted pen is `setpoint` off. With no contact at all the
+    ink figures are NaN (no ink to measure), and the targets fail.
+    """
     down = trace["pen_down"]
     if not down.any():
         raise ConfigError("the task never put the pen down: nothing to measure")
@@ -168,16 +182,18 @@ def _figures(trace: dict[str, Series], setpoint: float, settle: float) -> dict[s
         raise ConfigError(
             f"no pen-down time after the {settle} s settle: lengthen duration_s or shorten settle_s"
         )
-    e = np.linalg.norm((trace["tip_P"] - trace["path_P"])[keep, :2], axis=1) * 1e3
-    e3 = np.linalg.norm((trace["tip_P"] - trace["path_P"])[keep], axis=1) * 1e3
+    inked = keep & (trace["force"] > 0.0)
+    offset = trace["tip_P"] - trace["path_P"]
+    e = np.linalg.norm(offset[inked, :2], axis=1) * 1e3
+    e3 = np.linalg.norm(offset[inked], axis=1) * 1e3
     f = trace["force"][keep]
     return {
-        "rms_mm": float(np.sqrt(np.mean(e**2))),
-        "rms_3d_mm": float(np.sqrt(np.mean(e3**2))),
-        "max_mm": float(e.max()),
+        "rms_mm": float(np.sqrt(np.mean(e**2))) if e.size else math.nan,
+        "rms_3d_mm": float(np.sqrt(np.mean(e3**2))) if e.size else math.nan,
+        "max_mm": float(e.max()) if e.size else math.nan,
         "force_rms_n": float(np.sqrt(np.mean((f - setpoint) ** 2))),
         "force_max_n": float(np.abs(f - setpoint).max()),
-        "contact_fraction": float(np.mean(f > 0.0)),
+        "contact_fraction": float(np.count_nonzero(inked) / np.count_nonzero(keep)),
     }
 
 
@@ -365,7 +381,11 @@ def run_setup(setup: LpsDrawingSetup, progress: Progress | None = None) -> dict[
         "simulated_s": float(task.end),
         "wall_s": wall,
         "targets": {
+            # NaN (nothing inked) compares false: no ink is no pass.
             "sensor_based_rms_mm <= 0.3": fs["rms_mm"] <= 0.3,
+            f"sensor_based_contact_fraction >= {MIN_CONTACT_SHARE}": (
+                fs["contact_fraction"] >= MIN_CONTACT_SHARE
+            ),
             "jacobian_error_max_after_1s <= 0.05": bool(after.size and after.max() <= 0.05),
             "force_rms_n <= 0.2": fs["force_rms_n"] <= 0.2,
         },
