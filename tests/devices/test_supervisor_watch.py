@@ -71,3 +71,19 @@ def test_a_device_whose_supervisor_is_killed_stops_by_itself(tmp_path: Path) -> 
     text = log.read_text()
     assert f"its supervisor (pid {supervisor.pid}) is gone; stopping" in text
     assert "down after" in text  # the runner's clean exit, the safe state reached
+
+
+def test_the_daemon_names_itself_the_supervisor_of_its_devices(tmp_path: Path) -> None:
+    """Named, not read by the device as its parent when it gets round to it: a daemon killed
+    while the device still imports would otherwise leave it one that never stops."""
+    from cellctl.cell.daemon import DeviceProcess
+
+    listen = ["--cell", "watch", "--listen", f"tcp/127.0.0.1:{free_port_block(1)}"]
+    device = DeviceProcess("dc-motor", [*listen, "--duration", "30"], tmp_path / "d.log")
+    try:
+        cmdline = Path(f"/proc/{device.process.pid}/cmdline")
+        assert _wait_for(lambda: cmdline.read_bytes() != b"", 5.0)  # empty just after exec
+        argv = cmdline.read_bytes().split(b"\0")
+        assert argv[argv.index(b"--supervisor") + 1] == str(os.getpid()).encode()
+    finally:
+        device.stop()

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import signal
 import subprocess
 import sys
@@ -70,8 +71,11 @@ class DeviceProcess:
         self.kind = kind
         self.log_path = log_path
         self._log: IO[bytes] = log_path.open("wb")
+        # --supervisor: this process, named rather than left to the device to read as its
+        # parent, which would miss a daemon killed while the device was still importing.
+        command = [sys.executable, "-m", "cellctl.devices", kind, *args]
         self.process = subprocess.Popen(
-            [sys.executable, "-m", "cellctl.devices", kind, *args],
+            [*command, "--supervisor", str(os.getpid())],
             stdout=self._log,
             stderr=subprocess.STDOUT,
         )
