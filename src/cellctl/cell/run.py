@@ -40,6 +40,8 @@ def run_cell(
 ) -> dict[str, Any]:
     """Run the cell (and its uncorrected twin if asked) and return the report."""
     stop = interrupted or threading.Event()
+    if options.plot is not None and cell.arm is None:  # before the campaign, not after it
+        raise ConfigError(f"{cell.path}: a plot draws the robot's ink, and the cell has no robot")
     options.run_dir.mkdir(parents=True, exist_ok=True)
     report: dict[str, Any] = {"cell": cell.name, "cell_file": str(cell.path)}
     if cell.arm is not None:
@@ -85,7 +87,7 @@ def run_cell(
             options.plot.parent.mkdir(parents=True, exist_ok=True)
             plot_runs(traces, options.plot, f"{cell.name}: {cell.task.name}")
             report["plot"] = str(options.plot)
-        except OSError as error:
+        except (OSError, ValueError) as error:  # ValueError: a format matplotlib lacks
             logger.error("%s: cannot write the plot: %s", options.plot, error)
             report["plot_error"] = f"{options.plot}: {error}"
     if options.report is not None:

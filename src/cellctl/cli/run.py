@@ -26,7 +26,8 @@ from typing import TYPE_CHECKING, Any
 
 from tqdm import tqdm
 
-from cellctl.cli.outputs import check_output
+from cellctl.cli.arguments import http_port
+from cellctl.cli.outputs import check_output, check_plot, draw_figure
 from cellctl.errors import ConfigError
 from cellctl.tomlfile import read_toml
 
@@ -50,7 +51,9 @@ def register(sub: Any) -> None:
     view = p.add_mutually_exclusive_group()
     view.add_argument("--headless", action="store_true", help="no viewer (the default)")
     view.add_argument("--view", action="store_true", help="serve the live viewer in the browser")
-    p.add_argument("--view-port", type=int, default=8080, help="the viewer's HTTP port")
+    p.add_argument(
+        "--view-port", type=http_port, default=8080, help="the viewer's HTTP port (1–65535)"
+    )
     p.add_argument(
         "--view-wait",
         type=float,
@@ -96,7 +99,7 @@ def _port(text: str) -> int:
 def _run(args: argparse.Namespace) -> int:
     logging.basicConfig(level=logging.INFO, format="cellctl: %(message)s")
     check_output(args.report, "--report")
-    check_output(args.plot, "--plot")
+    check_plot(args.plot)  # its path and its format: the figure comes after the whole run
     check_output(args.run_dir, "--run-dir", directory=True)
     study = _study_of(args.cell)
     if study is not None:
@@ -186,8 +189,13 @@ def _run_study(args: argparse.Namespace, study: str) -> int:
     if args.plot is not None and traces is not None:
         from cellctl.study.lps_drawing_plot import plot_lps_drawing
 
-        plot_lps_drawing(traces, report, args.plot)
-        report["plot"] = str(args.plot)
+        # A figure that cannot be drawn must not cost the report: it says so instead.
+        failed = draw_figure(lambda path: plot_lps_drawing(traces, report, path), args.plot)
+        if failed is None:
+            report["plot"] = str(args.plot)
+        else:
+            logging.getLogger("cellctl").error("%s", failed)
+            report["plot_error"] = failed
     if args.report is not None:
         write_report(report, args.report)
     print(
@@ -204,6 +212,12 @@ def _load(args: argparse.Namespace) -> CellFile:
     from cellctl.cell.config import load_cell
 
     cell = load_cell(args.cell)
+    if args.plot is not None and cell.arm is None:  # refused now, not after the campaign
+        rigs = ", ".join(cell.rigs) or "none"
+        raise ConfigError(
+            f"{args.cell}: --plot draws the robot's ink and tip error, and the cell has no "
+            f"robot (rigs: {rigs})"
+        )
     if args.task is not None:
         cell = cell.with_task(args.task.resolve())
     if args.port is not None:
