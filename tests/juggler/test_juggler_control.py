@@ -9,6 +9,7 @@ import pytest
 from cellctl.control.juggler.lead import (
     Lead,
     continuous_margins,
+    describe,
     discrete_margins,
     plant,
 )
@@ -31,6 +32,15 @@ def test_the_report_lead_discretizes_to_its_printed_c_of_z() -> None:
     assert cd.b0 / 80 == pytest.approx(6.406, abs=5e-4)
     assert cd.b1 / 80 == pytest.approx(-6.391, abs=5e-4)
     assert cd.a1 == pytest.approx(-0.9845, abs=1e-4)
+
+
+def test_an_infinite_margin_is_printed_without_a_crossover_frequency() -> None:
+    """Before: "gain margin inf dB at nan rad/s" (a continuous lead's phase never reaches
+    −180° on this plant, so there is no frequency to name)."""
+    text = describe(Lead(), 1e-3)
+    assert "nan" not in text
+    assert "continuous: gain margin inf dB (phase never −180°)" in text
+    assert "discrete: gain margin -2.50 dB at 171.4 rad/s" in text
 
 
 def test_the_report_margins_and_what_sampling_does_to_them() -> None:

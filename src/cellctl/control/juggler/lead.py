@@ -143,11 +143,17 @@ def describe(c: Lead, dt: float, g: tuple[Array, Array] | None = None) -> str:
         ("discrete", discrete_margins(c, dt, g)),
         ("discrete + 1 sample delay", discrete_margins(c, dt, g, delay=1)),
     ):
-        lines.append(
-            f"{label:>26}: gain margin {m.gain_margin_db:.2f} dB at {m.phase_crossover:.1f} rad/s,"
-            f" phase margin {m.phase_margin_deg:.2f}° at {m.gain_crossover:.1f} rad/s"
-        )
+        gain = _margin("gain", m.gain_margin_db, " dB", m.phase_crossover, "phase never −180°")
+        phase = _margin("phase", m.phase_margin_deg, "°", m.gain_crossover, "gain never 1")
+        lines.append(f"{label:>26}: {gain}, {phase}")
     return "\n".join(lines)
+
+
+def _margin(name: str, value: float, unit: str, crossover: float, none: str) -> str:
+    """A margin at its crossover, or why there is none (an infinite margin has no frequency)."""
+    if math.isfinite(crossover):
+        return f"{name} margin {value:.2f}{unit} at {crossover:.1f} rad/s"
+    return f"{name} margin {value:.2f}{unit} ({none})"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
