@@ -19,8 +19,11 @@ from cellctl.effects import (
     AxisModel,
     Coulomb,
     CoulombAsymmetric,
+    Deadzone,
+    Delay,
     Effect,
     Gravity,
+    TorqueSaturation,
     Viscous,
     ViscousPower,
 )
@@ -317,3 +320,72 @@ def test_friction_curve_fits_need_twice_their_unknowns_and_a_rising_torque() -> 
     falling = (0.2 - 0.01 * np.abs(v)) * np.sign(v) / GAIN
     with pytest.raises(ExperimentError, match="torque falls as the speed rises"):
         fit_friction_curve(falling, v, GAIN)
+
+
+def test_sine_fit_takes_the_torque_through_the_actuator_limit() -> None:
+    # The juggler's tilt axis with its 10 V amplifier (docs/data/juggler/given.toml): the PD's
+    # first commands reach 59 V, which the axis never sees. Fitted to gain·u the inertia was
+    # +121 % (+8 % with the command clipped at 10 V: the limit falls with speed).
+    truth = tilt(CoulombAsymmetric(FC_POS, FC_NEG), Viscous(b=B), TorqueSaturation(10 * GAIN, 12.8))
+    kp, kd = pd_gains(INERTIA, GAIN, 8.0)
+    for u_max in (math.inf, 10.0):
+        runs = sine_excitation(
+            SimulatedAxis(truth, DT, QUANTUM), [0.5, 2.0, 5.0], 1.0, kp=kp, kd=kd, u_max=u_max
+        )
+        if u_max > 10.0:
+            assert max(np.max(np.abs(r.u)) for r in runs) > 50.0
+        fit = fit_inertia_friction(runs, truth)
+        assert close(fit.inertia, INERTIA, rel=0.02)
+        assert close(fit.fc_pos, FC_POS) and close(fit.fc_neg, FC_NEG) and close(fit.b, B)
+
+
+def test_sine_fit_refuses_runs_where_the_actuator_limit_holds() -> None:
+    truth = tilt(CoulombAsymmetric(FC_POS, FC_NEG), Viscous(b=B), TorqueSaturation(0.2, 12.8))
+    kp, kd = pd_gains(INERTIA, GAIN, 8.0)
+    runs = sine_excitation(
+        SimulatedAxis(truth, DT, QUANTUM), [2.0, 5.0], 1.0, seconds_each=4.0, kp=kp, kd=kd
+    )
+    with pytest.raises(ExperimentError, match=r"at its limit \(torque_saturation\) for 9\d%"):
+        fit_inertia_friction(runs, truth)
+
+
+def test_sine_fit_subtracts_gravity() -> None:
+    # Fitted to gain·u, the pendulum's weight went into the inertia (−72 %) and the friction.
+    pendulum = AxisModel(
+        "pendulum", "u", "q", 0.01, 1.0, (Gravity(mgl=0.2), Viscous(b=0.002), Coulomb(0.003))
+    )
+    kp, kd = pd_gains(0.01, 1.0, 8.0)
+    runs = sine_excitation(
+        SimulatedAxis(pendulum, DT, QUANTUM), [0.5, 1.0, 2.0, 5.0], 1.0, kp=kp, kd=kd
+    )
+    fit = fit_inertia_friction(runs, pendulum)
+    assert close(fit.inertia, 0.01, rel=0.02)
+    assert close(fit.fc_pos, 0.003, rel=0.15) and close(fit.fc_neg, 0.003, rel=0.15)
+    assert close(fit.b, 0.002, rel=0.15)
+
+
+def test_sine_fit_takes_a_deadzone_and_a_delay_from_the_model() -> None:
+    truth = tilt(CoulombAsymmetric(FC_POS, FC_NEG), Viscous(b=B), Deadzone(0.3), Delay(0.004))
+    kp, kd = pd_gains(INERTIA, GAIN, 4.0)
+    runs = sine_excitation(
+        SimulatedAxis(truth, DT, QUANTUM), [0.5, 2.0, 5.0], 1.0, seconds_each=6.0, kp=kp, kd=kd
+    )
+    fit = fit_inertia_friction(runs, truth)
+    assert close(fit.inertia, INERTIA, rel=0.03)
+    assert close(fit.fc_pos, FC_POS) and close(fit.fc_neg, FC_NEG) and close(fit.b, B)
+
+
+def test_sine_excitation_refuses_a_loop_that_stops_tracking() -> None:
+    # The default 8 Hz PD with a 10 ms input delay it does not allow for: it oscillated up to
+    # ±236 rad, and the fit then blamed "motion both ways".
+    truth = tilt(CoulombAsymmetric(FC_POS, FC_NEG), Viscous(b=B), Delay(0.01))
+    kp, kd = pd_gains(INERTIA, GAIN, 8.0)
+    with pytest.raises(ExperimentError, match="stopped tracking at 1 rad/s"):
+        sine_excitation(SimulatedAxis(truth, DT, QUANTUM), [1.0], 1.0, kp=kp, kd=kd)
+    with pytest.raises(ExperimentError, match="bandwidth"):
+        pd_gains(INERTIA, GAIN, -5.0)
+    rig = SimulatedAxis(truth, DT, QUANTUM)
+    with pytest.raises(ExperimentError, match="kd"):
+        sine_excitation(rig, [1.0], 1.0, kp=kp, kd=-kd)
+    with pytest.raises(ExperimentError, match="u_max"):
+        sine_excitation(rig, [1.0], 1.0, kp=kp, kd=kd, u_max=math.nan)

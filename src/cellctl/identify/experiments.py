@@ -48,6 +48,7 @@ SETTLED_TOLERANCE = 0.01  # [1] a tail's two halves whose mean velocities differ
 V_MIN = 0.1  # [unit/s] friction-curve points slower than this are at rest (the report's min_ssw)
 DELTA_BOUNDS = (0.2, 4.0)  # [1] range of a fitted power-law exponent
 VELOCITY_CUTOFF_HZ = 60.0  # [Hz] low-pass on the encoder difference for the servo's D term
+DIVERGED_ERROR = 10.0  # [1] a sine run's tracking error past this × amplitude: not tracking
 PREFILTER_HZ = 20.0  # [Hz] common low-pass on q and u before the inertia–friction fit
 
 
@@ -401,6 +402,12 @@ def pd_gains(inertia: float, gain: float, bandwidth_hz: float) -> tuple[float, f
 
     kp in [input unit/rad], kd in [input unit/(rad/s)] (or per m).
     """
+    if not (math.isfinite(bandwidth_hz) and bandwidth_hz > 0.0):
+        raise ExperimentError(
+            f"pd_gains: bandwidth_hz (--bandwidth) must be finite and > 0 Hz, got {bandwidth_hz}"
+        )
+    if gain == 0.0:
+        raise ExperimentError("pd_gains: the model's gain is 0: no input moves the axis")
     w = 2.0 * math.pi * bandwidth_hz
     return inertia * w * w / gain, 2.0 * inertia * w / gain
 
@@ -421,11 +428,19 @@ def sine_excitation(
     u = kp·(r − q_meas) + kd·(ṙ − v_est), clipped to ±u_max, with v_est the encoder difference
     low-passed at VELOCITY_CUTOFF_HZ; the recorded u is the command actually sent. Each run
     lasts seconds_each [s] (default: two periods, at least 4 s). Runs are "{name}_{i:02d}".
+    A loop that stops tracking (|r − q| above DIVERGED_ERROR times the amplitude, or a command
+    that is not finite: gains that destabilize the axis, a delay they do not allow for) is
+    refused where it happens, before its run is kept.
     """
     if not frequencies_rad_s:
         raise ExperimentError("sine_excitation: no frequencies")
     if not (math.isfinite(amplitude) and amplitude > 0.0):
         raise ExperimentError(f"sine_excitation: amplitude must be > 0, got {amplitude}")
+    for label, value in (("kp (--kp)", kp), ("kd (--kd)", kd)):
+        if not (math.isfinite(value) and value >= 0.0):
+            raise ExperimentError(f"sine_excitation: {label} must be finite and ≥ 0, got {value}")
+    if not u_max > 0.0:  # NaN too
+        raise ExperimentError(f"sine_excitation: u_max (--u-max) must be > 0, got {u_max}")
     dt = rig.dt
     alpha = dt / (dt + 1.0 / (2.0 * math.pi * VELOCITY_CUTOFF_HZ))
     runs = []
@@ -444,6 +459,14 @@ def sine_excitation(
             v_est += alpha * ((qm - q_prev) / dt - v_est)
             q_prev = qm
             cmd = kp * (r[k] - qm) + kd * (r_dot[k] - v_est)
+            if not (math.isfinite(cmd) and abs(r[k] - qm) <= DIVERGED_ERROR * amplitude):
+                raise ExperimentError(
+                    f"sine_excitation: the closed loop stopped tracking at {w:g} rad/s: at "
+                    f"t = {t[k]:.3g} s the position is {qm:.4g} against the reference "
+                    f"{r[k]:.4g}, more than {DIVERGED_ERROR:g} × the amplitude {amplitude:g} "
+                    f"(command {cmd:.4g}). The PD gains kp {kp:.4g}, kd {kd:.4g} do not "
+                    "hold this axis: lower the bandwidth (--bandwidth) or give gains that do"
+                )
             u[k] = min(max(cmd, -u_max), u_max)
             if k + 1 < n:
                 q[k + 1] = rig.step(float(u[k]))
@@ -462,21 +485,50 @@ class InertiaFrictionFit(NamedTuple):
     samples: int  # samples used (moving, clear of reversals and the run ends)
 
 
-def _clear_of_reversals(v: Array, v_min: float, half: int) -> NDArray[np.bool_]:
-    """Samples whose whole ±half window moves one way faster than v_min (sgn(v) is sharp there,
-    while the smoothed v and a blur it)."""
-    slow = np.abs(v) <= v_min
-    flips = np.diff(np.sign(v), prepend=np.sign(v[0])) != 0
+def _near(mask: NDArray[np.bool_], half: int) -> NDArray[np.bool_]:
+    """Samples within ±half of a True in mask."""
     kernel = np.ones(2 * half + 1)
-    near = np.convolve((slow | flips).astype(float), kernel, mode="same") > 0
-    keep = ~near
-    keep[: half + 1] = keep[-(half + 1) :] = False
+    return np.asarray(np.convolve(mask.astype(float), kernel, mode="same") > 0)
+
+
+def _clear_of_reversals(v: Array, v_min: float, half: int, edge: int) -> NDArray[np.bool_]:
+    """Samples whose whole ±half window moves one way faster than v_min (sgn(v) is sharp there,
+    while the smoothed v and a blur it), and more than `edge` samples from either end."""
+    flips = np.diff(np.sign(v), prepend=np.sign(v[0])) != 0
+    keep = ~_near(np.asarray((np.abs(v) <= v_min) | flips, dtype=bool), half)
+    edge = max(edge, half + 1)
+    keep[:edge] = keep[-edge:] = False
     return keep
+
+
+def _net_torque(run: Run, model: AxisModel | None, gain: float) -> tuple[Array, NDArray[np.bool_]]:
+    """(τ, saturated) at the sample times: the torque the input puts on the axis less its
+    conservative load, and where the actuator's limit binds.
+
+    u[k] acts over [t_k, t_k + dt), so at t_k the torque is the mean of the two intervals
+    around it. With a model: u through its deadzones and gain, delayed by its delay (zero
+    before the run), then clipped by its torque_saturation at the sample's velocity, less its
+    gravity; the model's inertia and friction are not used. With a bare gain: gain·u, nothing
+    saturated.
+    """
+    if model is None:
+        u_at = np.concatenate([run.u[:1], 0.5 * (run.u[1:] + run.u[:-1])])
+        return gain * u_at, np.zeros(u_at.size, dtype=bool)
+    pushed = gain * np.asarray(model.input_transform(run.u), dtype=np.float64)
+    # Each interval's value at its middle; linear between middles is the two-interval mean.
+    at = np.interp(run.t - model.delay_seconds, run.t + 0.5 * run.dt, pushed, left=0.0)
+    reaching = at
+    v = savgol(run.q, run.dt).v
+    for sat in model.saturations:
+        reaching = np.asarray(sat.limit(reaching, v), dtype=np.float64)
+    saturated = np.abs(reaching) < np.abs(at) * (1.0 - 1e-9)
+    load = np.asarray(model.conservative_torque(run.q), dtype=np.float64)
+    return reaching - load, saturated
 
 
 def fit_inertia_friction(
     runs: Sequence[Run],
-    gain: float,
+    axis: AxisModel | float,
     *,
     v_min: float | None = None,
     cutoff_hz: float = PREFILTER_HZ,
@@ -484,34 +536,64 @@ def fit_inertia_friction(
 ) -> InertiaFrictionFit:
     """Inertia, per-direction Coulomb and viscous friction from runs with known input gain.
 
-    Minimizes Σ (J·a + fc_pos·[v > 0] − fc_neg·[v < 0] + b·v − gain·u)² over the moving
-    samples by `scipy.optimize.least_squares` (J > 0, fc, b ≥ 0). q and u first pass through
-    the same zero-phase low-pass (Butterworth, order 2, cutoff_hz), so that both sides of the
-    equation see one filter: a closed loop on a quantized encoder puts count-sized jitter into
-    u that a derivative filter on q alone would weigh differently (measured: J 6 % low at
-    2π/4096 rad per count without it, 1.5 % with it). u is also moved to the sample times, the
-    mean of u[k − 1] and u[k], since u[k] acts over [t_k, t_k + dt). v and a are then the
-    Savitzky–Golay derivatives (docs/derivatives.md). Samples within a window of a reversal,
-    of |v| ≤ v_min (default 5 % of the largest |v|) or of a run's ends are left out.
+    `axis` is what is known of the axis: a model, whose gain, input delay and deadzones,
+    torque_saturation and gravity are taken as they are (its inertia and friction are what is
+    fitted, and ignored), or a bare gain for an axis with none of those. Minimizes
+    Σ (J·a + fc_pos·[v > 0] − fc_neg·[v < 0] + b·v − τ)² over the moving samples by
+    `scipy.optimize.least_squares` (J > 0, fc, b ≥ 0), τ the torque that reaches the axis less
+    its gravity (`_net_torque`): a fit to gain·u alone had put the actuator's clipping and the
+    load into J and the friction (+121 % J on the juggler's saturated tilt axis, −72 % J on a
+    pendulum). q and τ first pass through the same zero-phase low-pass (Butterworth, order 2,
+    cutoff_hz), so that both sides of the equation see one filter: a closed loop on a
+    quantized encoder puts count-sized jitter into u that a derivative filter on q alone would
+    weigh differently (measured: J 6 % low at 2π/4096 rad per count without it, 1.5 % with it).
+    u is also moved to the sample times, the mean of u[k − 1] and u[k], since u[k] acts over
+    [t_k, t_k + dt). v and a are then the Savitzky–Golay derivatives (docs/derivatives.md).
+    Samples within a window of a reversal, of |v| ≤ v_min (default 5 % of the largest |v|), of
+    the actuator at its limit or of a run's ends are left out; runs where the limit holds most
+    moving samples are refused (the command does not say the torque there), and so is a fit
+    whose residual is more than MAX_RESIDUAL_SHARE of the torque's spread.
     """
-    a_all, v_all, tau_all = [], [], []
+    model, gain = (axis, axis.gain) if isinstance(axis, AxisModel) else (None, float(axis))
+    a_all: list[Array] = []
+    v_all: list[Array] = []
+    tau_all: list[Array] = []
+    saturated_all: list[NDArray[np.bool_]] = []
     for run in runs:
         nyquist = 0.5 / run.dt
         if not 0.0 < cutoff_hz < nyquist:
             raise ExperimentError(f"cutoff_hz must be in (0, {nyquist:g}) Hz, got {cutoff_hz}")
         sos = signal.butter(2, cutoff_hz, fs=1.0 / run.dt, output="sos")
-        u_at = np.concatenate([run.u[:1], 0.5 * (run.u[1:] + run.u[:-1])])
+        tau, saturated = _net_torque(run, model, gain)
         d = savgol(signal.sosfiltfilt(sos, run.q), run.dt, window_s=window_s)
         a_all.append(d.a)
         v_all.append(d.v)
-        tau_all.append(gain * signal.sosfiltfilt(sos, u_at))
+        tau_all.append(signal.sosfiltfilt(sos, tau))
+        saturated_all.append(saturated)
     v_cat = np.concatenate(v_all)
     floor = 0.05 * float(np.max(np.abs(v_cat))) if v_min is None else v_min
-    keep = []
-    for v, run in zip(v_all, runs, strict=True):
+    moving, clear = [], []
+    for v, saturated, run in zip(v_all, saturated_all, runs, strict=True):
         half = round(window_s / run.dt) // 2
-        keep.append(_clear_of_reversals(v, floor, half))
-    m = np.concatenate(keep)
+        # The zero-phase filter's start-up at each end: 1/cutoff_hz. Kept, it had biased the
+        # juggler's inertia 1.7 % low (the run starts with the loop's largest command).
+        edge = math.ceil(1.0 / (cutoff_hz * run.dt))
+        moving.append(_clear_of_reversals(v, floor, half, edge))
+        clear.append(moving[-1] & ~_near(saturated, half))
+    m = np.concatenate(clear)
+    moving_count = int(np.concatenate(moving).sum())
+    if moving_count and m.sum() < 0.5 * moving_count:
+        limited = ", ".join(
+            f"{run.name} {np.mean(~c[mv]):.0%}"
+            for run, c, mv in zip(runs, clear, moving, strict=True)
+            if mv.any()
+        )
+        raise ExperimentError(
+            f"fit_inertia_friction: the actuator is at its limit (torque_saturation) for "
+            f"{1.0 - m.sum() / moving_count:.0%} of the moving samples ({limited}): the "
+            "command does not say the torque there. Excite more gently: a smaller amplitude "
+            "or frequency, or a command limit (--u-max) within the actuator's"
+        )
     a, v, tau = np.concatenate(a_all)[m], v_cat[m], np.concatenate(tau_all)[m]
     if v.size < 20 or not (np.any(v > 0) and np.any(v < 0)):
         raise ExperimentError(
@@ -519,7 +601,7 @@ def fit_inertia_friction(
         )
     pos, neg = (v > 0).astype(float), (v < 0).astype(float)
     # Scale each parameter by the torque it explains, so the solver sees unit-sized unknowns.
-    scale_j = float(np.std(tau) / max(np.std(a), 1e-12))
+    scale_j = float(np.std(tau)) / max(float(np.std(a)), 1e-12)
     scale_f = float(np.std(tau)) or 1.0
     scale_b = scale_f / float(np.max(np.abs(v)))
 
