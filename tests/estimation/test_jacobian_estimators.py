@@ -92,7 +92,7 @@ def test_broyden_corrects_a_wrong_prior(recording: dict[str, np.ndarray]) -> Non
 
 
 def test_the_model_correction_beats_a_wrong_model(recording: dict[str, np.ndarray]) -> None:
-    """The model puts the tip reflector 15 mm short of where it is (a mounting error, what
+    """The model puts the pen tip 15 mm short of where it is (a holder mounted off, what
     estimation is for): its Jacobian alone is about 4 % off; the corrected estimate, learning
     only the model's error from the motion, must end well inside that."""
     arm = load_arm("crs-a255")

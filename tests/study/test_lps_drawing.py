@@ -61,11 +61,11 @@ def test_the_report_sets_the_prior_alone_beside_the_estimate(short_run: dict[str
 
 
 def test_estimation_beats_a_wrong_prior() -> None:
-    """The tip reflector 15 mm further out than the robot file says (a mounting error): the
-    model prior is about 4 % off, and the estimate from the motion must do clearly better."""
+    """The pen 15 mm shorter than the robot file says (a holder mounted off): the model prior
+    is about 4 % off, and the estimate from the motion must do clearly better."""
     tables = load_cell_tables(CELL)
     tables["cell"]["duration_s"] = SHORT
-    tables["miscalibration"]["d5_mm"] = 15.0
+    tables["miscalibration"]["d5_mm"] = -15.0
     r = run_lps_drawing(tables, base_dir=CELL.parent, source=str(CELL))
     prior_max, prior_median = (
         r["jacobian_prior_error_max_after_1s"],
@@ -74,6 +74,7 @@ def test_estimation_beats_a_wrong_prior() -> None:
     assert prior_median > 0.03
     assert r["jacobian_error_median_after_1s"] < 0.85 * prior_median, r
     assert r["jacobian_error_max_after_1s"] < 0.9 * prior_max, r
+    assert r["stopped"] is None and r["model_based_contact_fraction"] == 0.0  # it never inks
 
 
 def test_the_ink_is_where_the_pen_touches_the_paper() -> None:

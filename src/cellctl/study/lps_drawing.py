@@ -33,13 +33,14 @@ difference between the two, and on the committed cell it is nothing.
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -55,10 +56,12 @@ from cellctl.estimation.palette import PaletteEstimator
 from cellctl.geometry import Array, inverse, pitch_roll_target
 from cellctl.planning.joint_targets import JointTargets
 from cellctl.robots import ROBOTS_DIR, Arm, load_arm
+from cellctl.study.lps_drawing_guard import Guard, GuardInput, GuardSpec, Retreat, Trip
 from cellctl.study.lps_drawing_world import World, WorldSpec
 from cellctl.tasks import TimedPath, load_task
 
 ESTIMATORS = ("model+correction", "windowed+model", "windowed", "rls", "broyden", "analytic")
+_log = logging.getLogger("cellctl")
 Progress = Callable[[str, float], None]  # (phase, fraction done in [0, 1])
 Series = NDArray[Any]  # a trace's column: times, points, flags
 
@@ -110,6 +113,7 @@ class LpsDrawingSetup:
     servo: HybridServoSpec = field(default_factory=HybridServoSpec)
     estimator: EstimatorSpec = field(default_factory=EstimatorSpec)
     exploration: Exploration = field(default_factory=Exploration)
+    guard: GuardSpec = field(default_factory=GuardSpec)
     robot: str = "crs-a255"
     task: str = str(ROBOTS_DIR.parent / "cells" / "tasks" / "ellipse.toml")  # the seed ellipse
     start_s: float = 1.5  # [s] the task clock starts here (both runs: the same palette phase)
@@ -240,14 +244,22 @@ def run_model_based(
     return trace.arrays()
 
 
+class SensorRun(NamedTuple):
+    traces: dict[str, Series]  # the trace's columns and the Jacobian's figures per LPS sample
+    stop: Trip | None  # the guard's stop, if it stopped the run
+
+
 def run_sensor_based(
     arm: Arm, setup: LpsDrawingSetup, task: _Task, progress: Progress | None = None
-) -> dict[str, Series]:
-    """(b): exploration, then the hybrid servo on the estimated Jacobian."""
+) -> SensorRun:
+    """(b): exploration, then the hybrid servo on the estimated Jacobian, under the guard: a
+    sample past one of its limits stops the servo for good, lifts the pen and holds the arm."""
     ws, ex = setup.world, setup.exploration
     q0 = _start_pose(arm, ws, task)
     world = World(arm, ws, q0)
     servo = HybridServo(q0, arm.lower, arm.upper, setup.servo)
+    guard = Guard(setup.guard)
+    retreat: Retreat | None = None  # set when the guard trips: the reference from then on
     estimator = setup.estimator.build(np.zeros((3, 5)))
     analytic = setup.estimator.kind == "analytic"
     with_model = setup.estimator.kind.endswith("+model")
@@ -304,9 +316,31 @@ def run_sensor_based(
                 prior_R = fit_rotation(np.array(moved_S).T, np.array(moved_B).T)
                 if isinstance(estimator, ModelCorrectedJacobian):
                     estimator.set_model(_turned_model(arm, prior_R))
-            if t < ex.duration_s:
+            if t < ex.duration_s or retreat is not None:
                 continue
             path, down = task.at(sample.stamp)
+            trip = guard.check(
+                GuardInput(
+                    t=sample.stamp,
+                    q=q_s,
+                    p_S=sample.p_S,
+                    J_S=J_S,
+                    e_P=path - sample.p_P,
+                    force=sample.normal_force,
+                    pressing=down,
+                )
+            )
+            if trip is not None:
+                q_stop, _ = servo.reference(t)
+                retreat = Retreat(q_stop, arm.jacobian(q_stop)[:3], t, setup.guard)
+                _log.warning(
+                    "sensor-based run stopped on the LPS sample of %.3f s: %s; the pen lifts "
+                    "%g mm and the arm holds",
+                    trip.t,
+                    trip.reason,
+                    1e3 * setup.guard.lift,
+                )
+                continue
             v_ff = (target_S(t + 0.5 * period + h) - target_S(t + 0.5 * period - h)) / (2 * h)
             servo.update(
                 HybridInput(
@@ -320,7 +354,7 @@ def run_sensor_based(
                     pressing=down,
                 )
             )
-        q_ref, v_ref = servo.reference(t)
+        q_ref, v_ref = servo.reference(t) if retreat is None else retreat.reference(t)
         if t < ex.duration_s:
             ramp = min(1.0, t / ex.ramp_s, (ex.duration_s - t) / ex.ramp_s)
             q_ref = q_ref + ramp * amp * np.sin(w * t)
@@ -338,7 +372,7 @@ def run_sensor_based(
     result["jacobian_error"] = np.array(j_err)
     result["jacobian_condition"] = np.array(j_cond)
     result["jacobian_prior_error"] = np.array(j_prior_err)
-    return result
+    return SensorRun(result, guard.trip)
 
 
 def run_setup(setup: LpsDrawingSetup, progress: Progress | None = None) -> dict[str, Any]:
@@ -350,7 +384,7 @@ def run_setup(setup: LpsDrawingSetup, progress: Progress | None = None) -> dict[
     task = _Task(path, setup.start_s, depth, setup.start_s + duration)
     started = time.perf_counter()
     model = run_model_based(arm, setup, task, progress)
-    sensor = run_sensor_based(arm, setup, task, progress)
+    sensor, stop = run_sensor_based(arm, setup, task, progress)
     wall = time.perf_counter() - started
     f_star = setup.servo.force_setpoint
     fm = _figures(model, f_star, setup.settle_s)
@@ -378,6 +412,7 @@ def run_setup(setup: LpsDrawingSetup, progress: Progress | None = None) -> dict[
         "jacobian_prior_error_median_after_1s": (
             float(np.median(prior_after)) if after.size else math.nan
         ),
+        "stopped": None if stop is None else {"t_s": stop.t, "reason": stop.reason},
         "simulated_s": float(task.end),
         "wall_s": wall,
         "targets": {
@@ -388,6 +423,7 @@ def run_setup(setup: LpsDrawingSetup, progress: Progress | None = None) -> dict[
             ),
             "jacobian_error_max_after_1s <= 0.05": bool(after.size and after.max() <= 0.05),
             "force_rms_n <= 0.2": fs["force_rms_n"] <= 0.2,
+            "no guard stop": stop is None,
         },
     }
     return {"report": report, "model": model, "sensor": sensor}

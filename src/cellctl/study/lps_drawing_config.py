@@ -18,6 +18,7 @@ choices. Units are in the key names where they are not SI (`_mm`, `_deg`).
     [servo]          `HybridServoSpec` fields; dither_hz = [2]; singular_region, damping_max
     [estimator]      kind, stride, window, correction_window, ridge, forgetting, gain
     [exploration]    duration_s, amplitude_deg = [5], frequency_hz = [5], ramp_s
+    [guard]          max_force_n, max_innovation_mm, max_path_error_mm, lift_mm, lift_speed_mm_s
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ from cellctl.sensors.force import ForceSensorSpec
 from cellctl.sensors.lps import LpsSpec
 from cellctl.sensors.tip_lps import TipLpsSpec
 from cellctl.study.lps_drawing import EstimatorSpec, Exploration, LpsDrawingSetup
+from cellctl.study.lps_drawing_guard import GuardSpec
 from cellctl.study.lps_drawing_truth import Miscalibration
 from cellctl.study.lps_drawing_world import WorldSpec
 
@@ -56,6 +58,7 @@ TABLES = (
     "servo",
     "estimator",
     "exploration",
+    "guard",
 )
 
 
@@ -267,6 +270,8 @@ def _parse(
         ramp_s=ex.number("ramp_s", x0.ramp_s),
     )
 
+    guard = _guard(_Table(source, data, "guard"), base.guard, servo_spec.force_setpoint)
+
     return LpsDrawingSetup(
         world=WorldSpec(
             motion=motion,
@@ -283,12 +288,37 @@ def _parse(
         servo=servo_spec,
         estimator=estimator,
         exploration=exploration,
+        guard=guard,
         robot=cell.text("robot", base.robot),
         task=task,
         start_s=cell.number("start_s", base.start_s),
         settle_s=cell.number("settle_s", base.settle_s),
         duration_s=None if math.isnan(duration) else duration,
     )
+
+
+_GUARD_KEYS = (  # (GuardSpec field, file key, file unit → SI)
+    ("max_force", "max_force_n", 1.0),
+    ("max_innovation", "max_innovation_mm", 1e-3),
+    ("max_path_error", "max_path_error_mm", 1e-3),
+    ("lift", "lift_mm", 1e-3),
+    ("lift_speed", "lift_speed_mm_s", 1e-3),
+)
+
+
+def _guard(table: _Table, default: GuardSpec, force_setpoint: float) -> GuardSpec:
+    table.only([key for _, key, _ in _GUARD_KEYS])
+    values = {}
+    for name, key, scale in _GUARD_KEYS:
+        values[name] = table.number(key, getattr(default, name), scale)
+        if not values[name] > 0.0:
+            raise table.fail(key, f"must be > 0, got {values[name] / scale:g}")
+    if values["max_force"] <= force_setpoint:
+        raise table.fail(
+            "max_force_n",
+            f"{values['max_force']:g} N must exceed [servo] force_setpoint {force_setpoint:g} N",
+        )
+    return GuardSpec(**values)
 
 
 def _motion(source: str, value: object, default: PaletteMotion) -> PaletteMotion:
