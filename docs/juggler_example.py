@@ -61,7 +61,9 @@ LEVELS = (-1.7, 1.7, 34)  # [V] Appendix E: min_voltage, max_voltage, id_ns
 KICK, KICK_S = 5.0, 0.25  # [V], [s] Appendix E: impulse = 5·sign(voltage), step time 0.25 s
 HOLD_S = 3.0  # [s] the report held 10 s; 3 s settles every level here (slowest τ ≈ 0.6 s)
 SIDES = ("positive", "negative")
-QUICK_LEVELS, QUICK_HOLD_S = (-1.7, 1.7, 12), 2.0  # --quick: a test-sized sweep
+# --quick: a test-sized sweep, its hold the full one's (2 s left the slowest level 13 % above
+# its steady speed, which the step sweep's settling check refuses)
+QUICK_LEVELS, QUICK_HOLD_S = (-1.7, 1.7, 12), HOLD_S
 
 
 def models() -> tuple[AxisModel, AxisModel]:

@@ -229,9 +229,6 @@ def test_the_cli_reports_a_bad_model_file(
 
 def test_the_juggler_example_names_the_power_law(tmp_path: Path) -> None:
     example = runpy.run_path(str(EXAMPLE))
-    # The example's quick hold, 2 s, leaves its slowest level (+0.15 V) 13 % above its steady
-    # speed, which steady_state_curve refuses; the full example's 3 s settles every level.
-    example["main"].__globals__["QUICK_HOLD_S"] = 3.0
     summary = example["main"](tmp_path / "data", tmp_path / "img", quick=True)
     assert [n["kind"] for n in summary["named"]] == ["viscous_power"]
     assert close(summary["named"][0]["params"]["delta"], 1.7, rel=0.2)
