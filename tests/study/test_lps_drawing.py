@@ -175,7 +175,7 @@ def test_the_cell_file_parses_to_its_documented_values() -> None:
             r"joint_offset_deg: expected a list of 5",
         ),
         ({"lps": {"rate_hz": 300.0}}, r"must divide the servo rate"),
-        ({"contact": {"stiffness": -1.0}}, r"ContactSpec.stiffness"),
+        ({"contact": {"stiffness": -1.0}}, r"x.toml: \[contact\] stiffness: must be > 0, got -1"),
         ({"cell": {"study": "plotter"}}, r"\[cell\] study: 'plotter'; valid: 'lps-drawing'"),
         ({"cell": {"study": 6}}, r"\[cell\] study: expected a string"),
     ],
@@ -183,6 +183,53 @@ def test_the_cell_file_parses_to_its_documented_values() -> None:
 def test_bad_cell_tables_are_named(tables: dict[str, Any], match: str) -> None:
     with pytest.raises(ConfigError, match=match):
         parse_lps_drawing(tables, source="x.toml")
+
+
+@pytest.mark.parametrize(
+    ("tables", "match"),
+    [
+        # Each had given a message about something else, or none at all (the review's list).
+        ({"lps": {"latency_s": 0.2}}, r"\[lps\] latency_s: must be within \[0, 0.15\], got 0.2"),
+        (
+            {"exploration": {"duration_s": 0.11, "ramp_s": 0.05}},
+            r"\[exploration\] duration_s: 0.11 s at \[lps\] rate_hz 200 gives 12 LPS samples",
+        ),
+        ({"exploration": {"duration_s": 0.0}}, r"\[exploration\] duration_s: must be > 0, got 0"),
+        ({"exploration": {"duration_s": 0.15}}, r"duration_s: 0.15 s must exceed twice ramp_s"),
+        ({"cell": {"duration_s": -1.0}}, r"\[cell\] duration_s: must be > 0, got -1"),
+        ({"cell": {"start_s": -5.0}}, r"\[cell\] start_s: must be within \[0, inf\], got -5"),
+        ({"servo": {"force_setpoint": 0.0}}, r"\[servo\] force_setpoint: must be > 0, got 0"),
+        ({"servo": {"force_setpoint": 500.0}}, r"force_setpoint: 500 N .* presses 625 mm into"),
+        ({"miscalibration": {"a2_mm": 500.0}}, r"\[miscalibration\] a2_mm: must be within \[-50"),
+        ({"contact": {"stiffness": 0.0}}, r"\[contact\] stiffness: must be > 0, got 0"),
+        ({"estimator": {"window": 0}}, r"\[estimator\] window: must be ≥ 1, got 0"),
+        (
+            {"estimator": {"forgetting": 5.0}},
+            r"\[estimator\] forgetting: must be within \[0.5, 1\]",
+        ),
+        (
+            {"exploration": {"amplitude_deg": [90.0] * 5}},
+            r"\[exploration\] amplitude_deg: every entry must be within \[0, 5\]",
+        ),
+        ({"servo": {"dither_hz": [-3.0, 1e6]}}, r"\[servo\] dither_hz: every entry must be within"),
+        ({"robot": {"bandwidth_hz": 0.0}}, r"\[robot\] bandwidth_hz: must be within \[0.5, 100\]"),
+        ({"servo": {"max_correction_speed": 0.0}}, r"\[servo\] max_correction_speed: must be > 0"),
+    ],
+)
+def test_out_of_range_values_name_the_file_table_and_key(
+    tables: dict[str, Any], match: str
+) -> None:
+    with pytest.raises(ConfigError, match=r"^x.toml: .*" + match):
+        parse_lps_drawing(tables, source="x.toml")
+
+
+def test_a_long_lps_latency_runs() -> None:
+    """0.1 s of LPS latency had failed on a 64-sample force buffer, blaming the force rate."""
+    tables = load_cell_tables(CELL)
+    tables["cell"]["duration_s"] = 0.7
+    tables["lps"]["latency_s"] = 0.1
+    r = run_lps_drawing(tables, base_dir=CELL.parent, source=str(CELL))
+    assert r["stopped"] is not None  # the late sensor leaves the path, and the guard says so
 
 
 def test_the_study_key_is_accepted() -> None:

@@ -79,8 +79,17 @@ class _Table:
         if unknown:
             raise self.fail(", ".join(unknown), f"unknown key; valid: {', '.join(sorted(keys))}")
 
-    def number(self, key: str, default: float, scale: float = 1.0) -> float:
-        """The value × scale, or `default` (already SI) when the key is absent."""
+    def number(
+        self,
+        key: str,
+        default: float,
+        scale: float = 1.0,
+        *,
+        within: tuple[float, float] | None = None,
+        above: float | None = None,
+    ) -> float:
+        """The value × scale, or `default` (already SI) when the key is absent. `within` [lo, hi]
+        and `above` (> it) bound the value as written in the file (the key's own unit)."""
         value = self.table.get(key, None)
         if value is None:
             return default
@@ -88,12 +97,18 @@ class _Table:
             raise self.fail(key, f"expected a number, got {value!r}")
         if not math.isfinite(value):
             raise self.fail(key, f"must be finite, got {value!r}")
+        if within is not None and not within[0] <= value <= within[1]:
+            raise self.fail(key, f"must be within [{within[0]:g}, {within[1]:g}], got {value:g}")
+        if above is not None and not value > above:
+            raise self.fail(key, f"must be > {above:g}, got {value:g}")
         return float(value) * scale
 
-    def integer(self, key: str, default: int) -> int:
+    def integer(self, key: str, default: int, *, least: int | None = None) -> int:
         value = self.table.get(key, default)
         if isinstance(value, bool) or not isinstance(value, int):
             raise self.fail(key, f"expected an integer, got {value!r}")
+        if least is not None and value < least:
+            raise self.fail(key, f"must be ≥ {least}, got {value}")
         return value
 
     def flag(self, key: str, default: bool) -> bool:
@@ -109,8 +124,14 @@ class _Table:
         return value
 
     def numbers(
-        self, key: str, default: tuple[float, ...], scale: float = 1.0
+        self,
+        key: str,
+        default: tuple[float, ...],
+        scale: float = 1.0,
+        *,
+        within: tuple[float, float] | None = None,
     ) -> tuple[float, ...]:
+        """As `number`, for a list as long as `default`; `within` bounds each entry."""
         value = self.table.get(key, None)
         if value is None:
             return default
@@ -118,8 +139,13 @@ class _Table:
             not isinstance(value, list)
             or len(value) != len(default)
             or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+            or not all(math.isfinite(v) for v in value)
         ):
             raise self.fail(key, f"expected a list of {len(default)} numbers, got {value!r}")
+        if within is not None and not all(within[0] <= v <= within[1] for v in value):
+            raise self.fail(
+                key, f"every entry must be within [{within[0]:g}, {within[1]:g}], got {value}"
+            )
         return tuple(float(v) * scale for v in value)
 
     def frame(self, key: str, default: Array) -> Array:
@@ -167,7 +193,7 @@ def _parse(
     task = cell.text("task", base.task)  # absent: the seed ellipse in the repository's cells/
     if base_dir is not None and not Path(task).is_absolute():
         task = str(base_dir / task)
-    duration = cell.number("duration_s", math.nan)
+    duration = cell.number("duration_s", math.nan, above=0.0)
 
     world = _Table(source, data, "world")
     world.only(("X_BW", "X_BS", "X_RP"))
@@ -177,11 +203,13 @@ def _parse(
     mis.only(("d1_mm", "a2_mm", "a3_mm", "d5_mm", "joint_offset_deg"))
     m0 = w0.miscalibration
     miscalibration = Miscalibration(
-        d1=mis.number("d1_mm", m0.d1, 1e-3),
-        a2=mis.number("a2_mm", m0.a2, 1e-3),
-        a3=mis.number("a3_mm", m0.a3, 1e-3),
-        d5=mis.number("d5_mm", m0.d5, 1e-3),
-        joint_offset=mis.numbers("joint_offset_deg", m0.joint_offset, math.pi / 180.0),
+        d1=mis.number("d1_mm", m0.d1, 1e-3, within=(-50.0, 50.0)),
+        a2=mis.number("a2_mm", m0.a2, 1e-3, within=(-50.0, 50.0)),
+        a3=mis.number("a3_mm", m0.a3, 1e-3, within=(-50.0, 50.0)),
+        d5=mis.number("d5_mm", m0.d5, 1e-3, within=(-50.0, 50.0)),
+        joint_offset=mis.numbers(
+            "joint_offset_deg", m0.joint_offset, math.pi / 180.0, within=(-5.0, 5.0)
+        ),
     )
 
     plotter = _Table(source, data, "plotter")
@@ -192,9 +220,9 @@ def _parse(
     robot.only(("rate_hz", "bandwidth_hz", "damping", "friction", "friction_feedforward"))
     l0 = w0.loop
     loop = ArmLoopConfig(
-        rate_hz=robot.number("rate_hz", l0.rate_hz),
-        bandwidth_hz=robot.number("bandwidth_hz", l0.bandwidth_hz),
-        damping=robot.number("damping", l0.damping),
+        rate_hz=robot.number("rate_hz", l0.rate_hz, within=(100.0, 10_000.0)),
+        bandwidth_hz=robot.number("bandwidth_hz", l0.bandwidth_hz, within=(0.5, 100.0)),
+        damping=robot.number("damping", l0.damping, above=0.0),
         friction=robot.flag("friction", l0.friction),
         friction_feedforward=robot.flag("friction_feedforward", l0.friction_feedforward),
     )
@@ -202,9 +230,12 @@ def _parse(
     lps = _Table(source, data, "lps")
     lps.only(("rate_hz", "latency_s", "noise_mm", "seed"))
     t0 = w0.tip_lps
-    rate, latency = lps.number("rate_hz", t0.rate_hz), lps.number("latency_s", t0.latency_s)
-    noise = lps.number("noise_mm", t0.noise_m, 1e-3)
-    seed = lps.integer("seed", t0.seed)
+    # The world keeps 0.2 s of encoder history to pair each LPS sample with the joints at its
+    # stamp, and sizes its force buffer from the latency: 0.15 s leaves room for both.
+    rate = lps.number("rate_hz", t0.rate_hz, within=(10.0, 1000.0))
+    latency = lps.number("latency_s", t0.latency_s, within=(0.0, 0.15))
+    noise = lps.number("noise_mm", t0.noise_m, 1e-3, within=(0.0, 100.0))
+    seed = lps.integer("seed", t0.seed, least=0)
     tip_lps = TipLpsSpec(rate_hz=rate, latency_s=latency, noise_m=noise, seed=seed)
     palette_lps = LpsSpec(rate_hz=rate, latency_s=latency, noise_point_m=noise, seed=seed + 1)
 
@@ -212,18 +243,21 @@ def _parse(
     force.only(_dataclass_keys(ForceSensorSpec))
     f0 = w0.force
     force_spec = ForceSensorSpec(
-        **{
-            k: force.number(k, getattr(f0, k))
-            for k in ("rate_hz", "latency_s", "noise_n", "bias_n")
-        },
-        seed=force.integer("seed", f0.seed),
+        rate_hz=force.number("rate_hz", f0.rate_hz, within=(10.0, 10_000.0)),
+        latency_s=force.number("latency_s", f0.latency_s, within=(0.0, 0.15)),
+        noise_n=force.number("noise_n", f0.noise_n, within=(0.0, 100.0)),
+        bias_n=force.number("bias_n", f0.bias_n, within=(-100.0, 100.0)),
+        seed=force.integer("seed", f0.seed, least=0),
     )
 
     contact = _Table(source, data, "contact")
     contact.only(_dataclass_keys(ContactSpec))
     c0 = w0.contact
     contact_spec = ContactSpec(
-        **{k: contact.number(k, getattr(c0, k)) for k in _dataclass_keys(ContactSpec)}
+        stiffness=contact.number("stiffness", c0.stiffness, above=0.0),
+        damping=contact.number("damping", c0.damping, within=(0.0, math.inf)),
+        friction=contact.number("friction", c0.friction, within=(0.0, 2.0)),
+        slip_velocity=contact.number("slip_velocity", c0.slip_velocity, above=0.0),
     )
 
     servo = _Table(source, data, "servo")
@@ -232,11 +266,13 @@ def _parse(
     dls_keys = ("damping_max", "singular_region", "limit_gain", "limit_activation", "limit_power")
     servo.only([*scalar, "dither_hz", *dls_keys])
     d0 = s0.dls
-    pitch_hz, roll_hz = servo.numbers("dither_hz", s0.dither_hz)
+    # The dither is a sinusoid on the reference the outer loop sets at the LPS rate: at a
+    # tenth of that rate or more it is sampled too coarsely to be one.
+    pitch_hz, roll_hz = servo.numbers("dither_hz", s0.dither_hz, within=(0.0, rate / 10.0))
     dither = (pitch_hz, roll_hz)
     servo_spec = replace(
         s0,
-        **{k: servo.number(k, getattr(s0, k)) for k in scalar},
+        **{k: _servo_number(servo, k, getattr(s0, k)) for k in scalar},
         dither_hz=dither,
         dls=DlsSpec(
             damping=servo.number("damping_max", d0.damping),
@@ -247,28 +283,33 @@ def _parse(
         ),
     )
 
+    _check_press(servo, servo_spec)
+
     est = _Table(source, data, "estimator")
     est.only(_dataclass_keys(EstimatorSpec))
     e0 = base.estimator
     estimator = EstimatorSpec(
         kind=est.text("kind", e0.kind),
-        stride=est.integer("stride", e0.stride),
-        window=est.integer("window", e0.window),
-        correction_window=est.integer("correction_window", e0.correction_window),
-        ridge=est.number("ridge", e0.ridge),
-        forgetting=est.number("forgetting", e0.forgetting),
-        gain=est.number("gain", e0.gain),
+        stride=est.integer("stride", e0.stride, least=1),
+        window=est.integer("window", e0.window, least=1),
+        correction_window=est.integer("correction_window", e0.correction_window, least=1),
+        ridge=est.number("ridge", e0.ridge, within=(0.0, math.inf)),
+        forgetting=est.number("forgetting", e0.forgetting, within=(0.5, 1.0)),
+        gain=est.number("gain", e0.gain, within=(0.01, 1.0)),
     )
 
     ex = _Table(source, data, "exploration")
     ex.only(("duration_s", "amplitude_deg", "frequency_hz", "ramp_s"))
     x0 = base.exploration
+    # Small sinusoids about the start pose: a few degrees at most (the default's largest is
+    # 0.9°), at frequencies the LPS samples at least ten times a period.
     exploration = Exploration(
-        duration_s=ex.number("duration_s", x0.duration_s),
-        amplitude=ex.numbers("amplitude_deg", x0.amplitude, math.pi / 180.0),
-        frequency_hz=ex.numbers("frequency_hz", x0.frequency_hz),
-        ramp_s=ex.number("ramp_s", x0.ramp_s),
+        duration_s=ex.number("duration_s", x0.duration_s, above=0.0),
+        amplitude=ex.numbers("amplitude_deg", x0.amplitude, math.pi / 180.0, within=(0.0, 5.0)),
+        frequency_hz=ex.numbers("frequency_hz", x0.frequency_hz, within=(0.1, rate / 10.0)),
+        ramp_s=ex.number("ramp_s", x0.ramp_s, above=0.0),
     )
+    _check_exploration(ex, exploration, lps, rate, estimator.stride)
 
     guard = _guard(_Table(source, data, "guard"), base.guard, servo_spec.force_setpoint)
 
@@ -291,10 +332,60 @@ def _parse(
         guard=guard,
         robot=cell.text("robot", base.robot),
         task=task,
-        start_s=cell.number("start_s", base.start_s),
-        settle_s=cell.number("settle_s", base.settle_s),
+        start_s=cell.number("start_s", base.start_s, within=(0.0, math.inf)),
+        settle_s=cell.number("settle_s", base.settle_s, within=(0.0, math.inf)),
         duration_s=None if math.isnan(duration) else duration,
     )
+
+
+_POSITIVE_SERVO_KEYS = ("stiffness_estimate", "force_setpoint", "max_correction_speed")
+
+
+def _servo_number(table: _Table, key: str, default: float) -> float:
+    """A [servo] scalar: ≥ 0, or > 0 for the stiffness guess, the set-point, the speed bound."""
+    if key in _POSITIVE_SERVO_KEYS:
+        return table.number(key, default, above=0.0)
+    return table.number(key, default, within=(0.0, math.inf))
+
+
+MAX_PRESS_DEPTH = 0.01  # [m] f*/k̂: how far below the paper the model-based run aims
+
+
+def _check_press(table: _Table, spec: HybridServoSpec) -> None:
+    """A drawing presses the pen: f* > 0, and the model run's depth f*/k̂ a few millimetres."""
+    if not spec.force_setpoint > 0.0:
+        raise table.fail("force_setpoint", f"must be > 0 N to draw, got {spec.force_setpoint:g}")
+    if not spec.stiffness_estimate > 0.0:
+        raise table.fail("stiffness_estimate", f"must be > 0 N/m, got {spec.stiffness_estimate:g}")
+    depth = spec.force_setpoint / spec.stiffness_estimate
+    if depth > MAX_PRESS_DEPTH:
+        raise table.fail(
+            "force_setpoint",
+            f"{spec.force_setpoint:g} N over stiffness_estimate {spec.stiffness_estimate:g} N/m "
+            f"presses {1e3 * depth:.0f} mm into the paper; at most {1e3 * MAX_PRESS_DEPTH:g} mm",
+        )
+    if not spec.max_correction_speed > 0.0:
+        raise table.fail("max_correction_speed", "must be > 0 m/s: the servo could not correct")
+
+
+def _check_exploration(
+    table: _Table, spec: Exploration, lps: _Table, rate: float, stride: int
+) -> None:
+    """The exploration's full swing (after the fade-in, before the fade-out) must give the
+    rotation fit enough LPS increments: stride + 10 samples at the least."""
+    if not spec.duration_s > 2.0 * spec.ramp_s:
+        raise table.fail(
+            "duration_s",
+            f"{spec.duration_s:g} s must exceed twice ramp_s ({spec.ramp_s:g} s): in and out",
+        )
+    samples = (spec.duration_s - spec.ramp_s) * rate
+    if samples < stride + 10:
+        raise table.fail(
+            "duration_s",
+            f"{spec.duration_s:g} s at [{lps.name}] rate_hz {rate:g} gives {samples:.0f} LPS "
+            f"samples before the fade-out; the model's rotation into the LPS frame needs at "
+            f"least stride + 10 = {stride + 10}",
+        )
 
 
 _GUARD_KEYS = (  # (GuardSpec field, file key, file unit → SI)

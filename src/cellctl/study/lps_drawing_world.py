@@ -106,7 +106,10 @@ class World:
         self.ticks = 0
         self.t = 0.0
         self._pending: deque[tuple[TrackerSample, TipSample]] = deque()
-        self._forces: deque[ForceSample] = deque(maxlen=64)
+        # Force samples back to the oldest LPS stamp not yet released: its latency, a period
+        # and a margin (a fixed 64 samples had held only 64 ms at 1 kHz).
+        keep_s = spec.tip_lps.latency_s + 2.0 / spec.tip_lps.rate_hz
+        self._forces: deque[ForceSample] = deque(maxlen=math.ceil(keep_s * spec.force.rate_hz) + 8)
         self._F_B = np.zeros(3)
         self._p_P_prev: Array | None = None
         self.normal_force = 0.0
@@ -162,4 +165,8 @@ class World:
         for sample in reversed(self._forces):
             if sample.stamp <= stamp + 1e-12:
                 return sample
-        raise ConfigError(f"no force sample at or before {stamp:.4f} s: the force rate is too low")
+        raise ConfigError(
+            f"no force sample at or before the LPS stamp {stamp:.4f} s among the "
+            f"{len(self._forces)} kept ([lps] latency_s {self.spec.tip_lps.latency_s:g} s, "
+            f"[force_sensor] rate_hz {self.spec.force.rate_hz:g})"
+        )
