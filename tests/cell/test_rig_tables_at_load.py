@@ -32,6 +32,20 @@ from cellctl.errors import ConfigError
             r"\[pendulum\]: .*stabilisers names lqg more than once",
         ),
         ("[juggler]\nseed = -1\n", r"\[juggler\]\.seed: must be a whole number ≥ 0, got -1"),
+        # Infeasible throws: before, refused only by the device, after the cell had started,
+        # with the planner's message alone and no key.
+        (
+            "[juggler]\nthrow = 'forward'\nflight_time = 100.0\n",
+            r"\[juggler\]\.flight_time = 100 s: forward throw: the ball never comes back down",
+        ),
+        (
+            "[juggler]\nthrow = 'forward'\nflight_time = 0.01\n",
+            r"\[juggler\]\.flight_time = 0\.01 s: .*flight is too short",
+        ),
+        (
+            "[juggler]\nheight = 0.001\n",
+            r"\[juggler\]\.height = 0\.001 m: throw refused before motion: tilt reaches",
+        ),
     ],
 )
 def test_a_rig_value_the_device_cannot_run_is_refused_at_load(

@@ -35,11 +35,11 @@ import numpy as np
 from cellctl.bus.keys import key
 from cellctl.bus.messages import Command, EStop, RigEvent, RigState
 from cellctl.bus.session import Bus, Publisher
-from cellctl.control.juggler.campaign import PLANNERS, Campaign, CampaignConfig
+from cellctl.control.juggler.campaign import PLANNERS, Campaign, CampaignConfig, check_throw
 from cellctl.devices.config import known_fields
 from cellctl.devices.streams import COMMAND, ESTOP, OUTCOME, RIG_STATE
 from cellctl.errors import ConfigError
-from cellctl.planning.juggler.release import KINDS
+from cellctl.planning.juggler.release import KINDS, InfeasibleThrowError
 
 PIVOT_HEIGHT = 0.5  # [m] the tilt axis above the rig frame's origin (the floor)
 BUSY_SHARE = 0.7  # time_scale 0: share of a period spent stepping
@@ -100,6 +100,13 @@ class JugglerDeviceConfig:
             value = getattr(config, field)
             if not (math.isfinite(value) and value > 0.0):
                 raise ConfigError(f"{where}.{field}: must be > 0, got {value}")
+        try:  # here, so a throw that must not be tried is refused with the key that sets it
+            check_throw(config.campaign())
+        except InfeasibleThrowError as error:
+            field, unit = ("height", "m") if config.throw == "vertical" else ("flight_time", "s")
+            raise ConfigError(
+                f"{where}.{field} = {getattr(config, field):g} {unit}: {error}"
+            ) from None
         return config
 
     def campaign(self) -> CampaignConfig:

@@ -126,6 +126,12 @@ def plan_throw(
     return plan, feasibility
 
 
+def check_throw(config: CampaignConfig) -> None:
+    """Plan and check the campaign's throw on the default rig and controller, as `Campaign`
+    does: InfeasibleThrowError if it must not be tried (for a cell file, before any device)."""
+    plan_throw(config, RigParameters(), ControllerSettings())
+
+
 class Campaign:
     """The throws, stepped one servo period at a time."""
 
