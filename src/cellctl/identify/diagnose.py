@@ -29,7 +29,7 @@ from tqdm import tqdm
 from cellctl.effects import AxisModel, Coulomb, Effect
 from cellctl.errors import ConfigError
 from cellctl.geometry import Array
-from cellctl.identify.candidates import SPECS, FitData, ForceSpec
+from cellctl.identify.candidates import SPECS, FitData, ForceSpec, InputSpec
 from cellctl.identify.derivatives import savgol
 from cellctl.identify.fit import Move, fit, model_actuator_torque
 from cellctl.identify.localize import Disagreement, locate
@@ -46,6 +46,10 @@ PENALTY = 0.03  # [-] relative gap each fitted number a move adds must buy
 SIGNIFICANT = 0.10  # [-] relative change that makes a re-fitted parameter "corrected"
 EXPLAINED_GAP = 0.25  # [-] "explains the data" needs a gap below this with nothing named;
 # correct models of the synthetic cases score 0.002–0.022, EMPS's corrected model 0.065
+ANGLES = {"q0"}  # parameters that are angles: gravity's equilibrium
+ANGLE_SCALE = 1.0  # [rad] an angle's change is judged against this, not against the kind's
+# largest parameter (mgl, in N·m): a shift Δq0 changes mgl·sin(q − q0) by up to mgl·|Δq0|, so
+# 0.1 rad is the 10 % SIGNIFICANT of the term
 MIN_FIT_SAMPLES = 100  # moving samples the fit blocks must hold: a dozen parameters are fitted
 MAX_MOVES = 4
 POLISHED = 3  # moves polished per round, best fast gaps first
@@ -277,10 +281,14 @@ def _penalized(gap_value: float, move: Move) -> float:
     return gap_value * (1.0 + PENALTY * max(move.extra_parameters(), 0))
 
 
-def _moves(model: AxisModel) -> list[Move]:
+def _moves(model: AxisModel, *, unforced: bool = False) -> list[Move]:
+    """Every move from `model`; on runs without input (`unforced`: a free decay) none that
+    acts through the input (the gain, delay, deadzone, saturation), which such runs cannot see."""
     kinds = set(model.kinds)
-    moves = [REFIT, Move("refit the gain", free_gain=True)]
+    moves = [REFIT] if unforced else [REFIT, Move("refit the gain", free_gain=True)]
     for kind, spec in SPECS.items():
+        if unforced and isinstance(spec, InputSpec):
+            continue
         family_present = [
             k for k in kinds if k in SPECS and SPECS[k].family == spec.family and k != kind
         ]
@@ -351,7 +359,8 @@ def _name_changes(
             continue
         p_new, p_old = e.params(), before.params()
         scale = max(abs(x) for x in p_old.values()) if p_old else 0.0
-        if any(_relative_change(p_new[k], p_old[k], 0.05 * scale) > SIGNIFICANT for k in p_old):
+        floors = {k: ANGLE_SCALE if k in ANGLES else 0.05 * scale for k in p_old}
+        if any(_relative_change(p_new[k], p_old[k], floors[k]) > SIGNIFICANT for k in p_old):
             named.append({"kind": e.kind, "params": p_new})
             effects.append(e)
         else:
@@ -387,6 +396,7 @@ def diagnose(
             "run (longer runs, or a shorter --block)"
         )
     all_moving = [prep.fit_data(model, role)[0] for role in (0, 1, 2)]
+    unforced = not any(np.any(run.u) for run in runs)  # a free decay: the input never acts
 
     def select_gap(m: AxisModel) -> float:
         return gap(m, prep.windows(1, m.delay_seconds))
@@ -404,13 +414,20 @@ def diagnose(
     history: list[dict[str, Any]] = []
     for _ in range(opts.max_moves):
         scored = []
-        moves = _moves(current)
+        moves = _moves(current, unforced=unforced)
         for move in tqdm(moves, desc="candidate moves", disable=not opts.progress, leave=False):
             fitted = fit(current, train, move).model
-            # The breakaway is not seen by the equation error (it lives at rest): keep the
-            # fitted fs = fc or the level the stuck samples withstood, whichever predicts better.
-            variants = {fitted, _with_breakaway(fitted, stuck)}
-            scored += [(select_gap(c), move, c) for c in variants]
+            # The breakaway is not seen by the equation error (it lives at rest): the level the
+            # stuck samples withstood replaces the fitted fs = fc only if it predicts better by
+            # PARSIMONY. The stuck samples include the turning points of slow swings, where the
+            # encoder stands still for a while under a large torque (a free decay's): a level
+            # from them that predicts no better is not a breakaway the data show.
+            g_fitted = select_gap(fitted)
+            stiffer = _with_breakaway(fitted, stuck)
+            g_stiffer = select_gap(stiffer) if stiffer != fitted else np.inf
+            if g_stiffer < (1.0 - PARSIMONY) * g_fitted:
+                fitted, g_fitted = stiffer, g_stiffer
+            scored.append((g_fitted, move, fitted))
         # The fast fits rank the moves; the best few are polished by simulation error (their
         # equation-error biases differ) before the choice is made.
         scored.sort(key=lambda s: _penalized(s[0], s[1]))

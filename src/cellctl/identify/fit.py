@@ -101,6 +101,8 @@ def _solve(
     if probe is not None and isinstance(probe[0], ForceSpec):
         blocks = [b for b in blocks if b[0].kind != probe[0].kind] + [(probe[0], probe[1])]
     columns = [spec.columns(data, shape) for spec, shape in blocks]
+    if not np.any(data.u):  # runs without input; a model that nulls the input is no such run
+        return _solve_unforced(model, data, blocks, columns, free_gain=free_gain, inputs=inputs)
     tau = actuator_input(data, inputs, 1.0 if free_gain else model.gain)
     X = np.concatenate([tau[:, None]] + [-c for c in columns], axis=1)
     beta, *_ = np.linalg.lstsq(X, data.a, rcond=None)
@@ -110,13 +112,43 @@ def _solve(
     # a = β0·τ − Σ β_k·col_k: β0 = 1/inertia (or gain/inertia), β_k = coef_k/inertia.
     inertia = model.inertia if free_gain else 1.0 / beta[0]
     coefs = np.concatenate([[beta[0] * inertia if free_gain else inertia], beta[1:] * inertia])
+    return coefs, residual, _rebuild(data, blocks, coefs) + inputs
+
+
+def _solve_unforced(
+    model: AxisModel,
+    data: FitData,
+    blocks: list[tuple[ForceSpec, Shape]],
+    columns: list[Array],
+    *,
+    free_gain: bool,
+    inputs: list[Effect],
+) -> tuple[Array, float, list[Effect]]:
+    """The solve of runs without input (a free decay): the inertia held at the model's.
+
+    With τ_act ≡ 0 the equation inertia·a = −Σ terms fixes only the ratios coef/inertia; the
+    model's inertia (like the gravity term the free-decay energy fit takes from the model) sets
+    their scale. The gain, which nothing multiplies, stays as it is.
+    """
+    if not columns:  # nothing to fit: no input, no force term
+        return np.full(1, np.nan), np.inf, list(inputs)
+    X = -np.concatenate(columns, axis=1)
+    beta, *_ = np.linalg.lstsq(X, data.a, rcond=None)
+    residual = float(np.sqrt(np.mean((X @ beta - data.a) ** 2)))
+    head = model.gain if free_gain else model.inertia
+    coefs = np.concatenate([[head], beta * model.inertia])
+    return coefs, residual, _rebuild(data, blocks, coefs) + inputs
+
+
+def _rebuild(data: FitData, blocks: list[tuple[ForceSpec, Shape]], coefs: Array) -> list[Effect]:
+    """The force effects from the solved coefficients (coefs[0] is the inertia or gain)."""
     rebuilt: list[Effect] = []
     at = 1
     for spec, shape in blocks:
         width = spec.columns(_one_sample(data), shape).shape[1]
         rebuilt.append(spec.effect(coefs[at : at + width], shape))
         at += width
-    return coefs, residual, rebuilt + inputs
+    return rebuilt
 
 
 def _one_sample(data: FitData) -> FitData:

@@ -77,15 +77,27 @@ def polish(
     `windows_for_delay(seconds) -> Windows` gives the fit windows for a delay (the input shift
     is part of the model).
     """
-    x0, where = _flatten(model, free_gain, touched)
-    scale = np.where(np.abs(x0) > 0, np.abs(x0), 1.0)
+    x_all, where = _flatten(model, free_gain, touched)
     delay_at = [
         k for k, (i, name) in enumerate(where) if i >= 0 and model.effects[i].kind == "delay"
     ]
     fixed = _pick(windows_for_delay(model.delay_seconds), MAX_WINDOWS)  # type: ignore[operator]
+    # Without input (a free decay) the motion fixes only the ratios of the terms to the inertia,
+    # and nothing multiplies the gain: the head is held, or the fit would drift along that ridge.
+    free = np.ones(len(x_all), dtype=bool)
+    free[0] = bool(np.any(fixed.u))
+    if not free.any():
+        return model
+    x0 = x_all[free]
+    scale = np.where(np.abs(x0) > 0, np.abs(x0), 1.0)
+
+    def full(z: Array) -> Array:
+        x = x_all.copy()
+        x[free] = z * scale
+        return x
 
     def residual(z: Array) -> Array:
-        x = z * scale
+        x = full(z)
         candidate = _build(model, x, where)
         if candidate is None:
             return np.full(fixed.count * (fixed.q.shape[1] - 1), 1e3)
@@ -106,7 +118,7 @@ def polish(
     )
     if not result.success and result.cost >= 0.5 * float(start @ start):
         return model
-    polished = _build(model, result.x * scale, where)
+    polished = _build(model, full(result.x), where)
     if polished is None or result.cost >= 0.5 * float(start @ start):
         return model
     return polished
