@@ -83,6 +83,17 @@ def http_port(text: str) -> int:
     return value
 
 
+def base_port(text: str) -> int:
+    """A cell's bus base port, 1 to 65000, as [bus].port: device i listens on port + i."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a port number") from None
+    if not 1 <= value <= 65000:
+        raise argparse.ArgumentTypeError(f"{text}: a base port is 1 to 65000")
+    return value
+
+
 def check_budget(amount: float, limit: float, unit: str, what: str, advice: str) -> None:
     """Refuse a run of `amount` `unit` (plant steps, servo ticks) above `limit`: `what` says
     how the amount comes about ("34 levels × 4,250 samples × 5 substeps"), `advice` names the

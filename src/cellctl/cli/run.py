@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, Any
 
 from tqdm import tqdm
 
-from cellctl.cli.arguments import http_port
+from cellctl.cli.arguments import base_port, http_port
 from cellctl.cli.outputs import check_output, check_plot, draw_figure
 from cellctl.errors import ConfigError
 from cellctl.tomlfile import read_toml
@@ -66,7 +66,7 @@ def register(sub: Any) -> None:
     p.add_argument("--plot", type=Path, default=None, help="draw the ink and the tip error (PNG)")
     p.add_argument("--run-dir", type=Path, default=Path("runs"), help="recordings and logs")
     p.add_argument(
-        "--port", type=_port, default=None, help="bus base port instead of the cell's (1–65000)"
+        "--port", type=base_port, default=None, help="bus base port instead of the cell's (1–65000)"
     )
     p.add_argument(
         "--compare-uncorrected",
@@ -89,13 +89,6 @@ def _seconds(text: str) -> float:
     return value
 
 
-def _port(text: str) -> int:
-    value = int(text)
-    if not 1 <= value <= 65000:  # as [bus].port: device i listens on port + i
-        raise argparse.ArgumentTypeError(f"{text}: a base port is 1 to 65000")
-    return value
-
-
 def _run(args: argparse.Namespace) -> int:
     logging.basicConfig(level=logging.INFO, format="cellctl: %(message)s")
     check_output(args.report, "--report")
@@ -110,6 +103,7 @@ def _run(args: argparse.Namespace) -> int:
     first_page = _first_page(server) if server is not None else None
     try:
         cell = _load(args)
+        _check_plot_applies(args.plot, cell)
     except BaseException:
         if server is not None:
             server.stop()
@@ -212,12 +206,6 @@ def _load(args: argparse.Namespace) -> CellFile:
     from cellctl.cell.config import load_cell
 
     cell = load_cell(args.cell)
-    if args.plot is not None and cell.arm is None:  # refused now, not after the campaign
-        rigs = ", ".join(cell.rigs) or "none"
-        raise ConfigError(
-            f"{args.cell}: --plot draws the robot's ink and tip error, and the cell has no "
-            f"robot (rigs: {rigs})"
-        )
     if args.task is not None:
         cell = cell.with_task(args.task.resolve())
     if args.port is not None:
@@ -226,6 +214,16 @@ def _load(args: argparse.Namespace) -> CellFile:
     if juggler:
         cell = cell.with_rig_settings("juggler", **juggler)
     return cell
+
+
+def _check_plot_applies(plot: Path | None, cell: CellFile) -> None:
+    """A plot of a cell with no robot is refused now, not after the campaign."""
+    if plot is not None and cell.arm is None:
+        rigs = ", ".join(cell.rigs) or "none"
+        raise ConfigError(
+            f"{cell.path}: --plot draws the robot's ink and tip error, and the cell has no "
+            f"robot (rigs: {rigs})"
+        )
 
 
 def _serve(port: int) -> viser.ViserServer:

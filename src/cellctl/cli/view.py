@@ -18,6 +18,7 @@ from typing import Any
 from cellctl.bus.config import BusConfig
 from cellctl.bus.shutdown import stop_on_signals
 from cellctl.cell.config import CellFile, load_cell
+from cellctl.cli.arguments import base_port, http_port
 from cellctl.robots import ROBOTS_DIR
 
 # The repository's cell, wherever the command is run from (a relative path failed elsewhere).
@@ -33,12 +34,19 @@ def register(sub: Any) -> None:
     p.add_argument(
         "cell", type=Path, nargs="?", default=DEFAULT_CELL, help="default cells/fixtureless.toml"
     )
-    p.add_argument("--port", type=int, default=None, help="the page's HTTP port (8080)")
+    p.add_argument(
+        "--port",
+        type=http_port,
+        default=None,
+        help="the page's HTTP port (8080); one in use is refused, not moved",
+    )
     p.add_argument(
         "--host", default=None, help="address to serve on (127.0.0.1; 0.0.0.0: every interface)"
     )
     p.add_argument("--replay", type=Path, default=None, metavar="FILE.mcap", help="a recording")
-    p.add_argument("--bus-port", type=int, default=None, help="the cell's bus base port")
+    p.add_argument(
+        "--bus-port", type=base_port, default=None, help="the cell's bus base port (1–65000)"
+    )
     p.add_argument("--task", type=Path, default=None, help="the task file drawn (default: cell's)")
     p.add_argument("--paused", action="store_true", help="replay: start paused at the beginning")
     p.set_defaults(run=_run)

@@ -3,6 +3,8 @@ cellctl's heavier layers, so a command can have the page loading while it reads 
 
 from __future__ import annotations
 
+import errno
+import socket
 import threading
 import time
 
@@ -19,16 +21,56 @@ POLL_S = 0.05  # [s] how often a wait for the first page looks for it
 
 def serve(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT) -> viser.ViserServer:
     """A viser server at http://host:port with the cell's camera; the scene comes later (a
-    page that loads first is sent it as it is added). Stop it, or hand it to `start_viewer`."""
+    page that loads first is sent it as it is added). Stop it, or hand it to `start_viewer`.
+
+    A port that is taken, a host this machine cannot serve on, or a port out of range is a
+    ConfigError naming host and port (port 0: any free port)."""
+    check_bindable(host, port)
     try:
         server = viser.ViserServer(host=host, port=port, label="cellctl", verbose=False)
     except OSError as error:
         raise ConfigError(f"viewer: cannot serve on {host}:{port}: {error.strerror}") from None
+    if port != 0 and server.get_port() != port:  # taken between the check and viser's bind
+        server.stop()
+        raise ConfigError(f"viewer: cannot serve on {host}:{port}: {PORT_IN_USE}")
     camera = server.initial_camera
     camera.position = CAMERA_POSITION
     camera.look_at = CAMERA_LOOK_AT
     camera.up = (0.0, 0.0, 1.0)
     return server
+
+
+PORT_IN_USE = "the port is in use (another viewer, or another cell's?)"
+
+
+def check_bindable(host: str, port: int) -> None:
+    """Refuse a host and port the viewer cannot serve on, by binding them once. viser reports
+    none of these itself: on a port that is taken it silently serves on the next free one (the
+    usual address would then show another cell's page, and its E-STOP stop that cell); on a
+    host it cannot bind, it tries 1000 ports and then never signals that it is up; a port out
+    of range kills its server thread. The command waited forever in the last two cases."""
+    where = f"viewer: cannot serve on {host}:{port}"
+    if not 0 <= port <= 65535:
+        raise ConfigError(f"{where}: a port is 1 to 65535")
+    try:
+        addresses = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
+    except (OSError, UnicodeError) as error:
+        raise ConfigError(
+            f"{where}: {host!r} is not an address or a known host name ({error})"
+        ) from None
+    for family, kind, proto, _, address in addresses:
+        with socket.socket(family, kind, proto) as probe:
+            # As asyncio's server binds: a port left in TIME_WAIT is free, one listened on is not.
+            probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            if family == socket.AF_INET6:
+                probe.setsockopt(socket.IPPROTO_IPV6, socket.IPV6_V6ONLY, 1)
+            try:
+                probe.bind(address)
+            except OSError as error:
+                reason = PORT_IN_USE if error.errno == errno.EADDRINUSE else error.strerror
+                if error.errno == errno.EADDRNOTAVAIL:
+                    reason = f"{error.strerror} ({host} is not an address of this machine)"
+                raise ConfigError(f"{where}: {reason}") from None
 
 
 class FirstPage:
