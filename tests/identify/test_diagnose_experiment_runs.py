@@ -15,9 +15,11 @@ from typing import Any
 import numpy as np
 import pytest
 
-from cellctl.effects import AxisModel, Coulomb, Gravity, Viscous
+from cellctl.effects import AxisModel, Coulomb, CoulombAsymmetric, Delay, Gravity, Viscous
+from cellctl.errors import ConfigError
 from cellctl.identify.diagnose import Diagnosis, diagnose
-from cellctl.identify.experiments import SimulatedAxis, free_decay
+from cellctl.identify.experiments import SimulatedAxis, free_decay, pd_gains
+from cellctl.identify.runs import Run
 
 DT = 1e-3  # [s]
 QUANTUM = 2 * math.pi / 4096  # [rad]
@@ -30,6 +32,17 @@ PENDULUM = AxisModel(
     inertia=0.01,
     gain=1.0,
     effects=(Gravity(mgl=0.2), Viscous(b=0.002), Coulomb(fc=0.003)),
+)
+
+
+# The juggler's tilt axis (seed 000), the step sweep's and the sine excitation's axis.
+TILT = AxisModel(
+    name="juggler-tilt",
+    input="u",
+    coordinate="q",
+    inertia=0.0131,
+    gain=0.12753,
+    effects=(CoulombAsymmetric(fc_pos=0.0156, fc_neg=0.0294), Viscous(b=0.0436)),
 )
 
 
@@ -71,3 +84,31 @@ def test_a_free_decay_proposes_nothing_that_acts_through_the_input(job: Any) -> 
     moves = [m["move"] for m in job("free_decay_coulomb").history]
     assert not any(word in m for m in moves for word in ("gain", "delay", "deadzone", "satur"))
     assert np.isfinite(job("free_decay_coulomb").gap_after)
+
+
+def _runaway_pd_run(w: float, name: str, seconds: float = 6.0) -> Run:
+    """The sine experiment's PD loop (8 Hz) on a tilt axis with a 10 ms input delay it cannot
+    bear, without the experiment's own stop: the command grows ×1000 in 6 s."""
+    rig = SimulatedAxis(TILT.with_effects((*TILT.effects, Delay(seconds=0.01))), DT, QUANTUM)
+    kp, kd = pd_gains(TILT.inertia, TILT.gain, 8.0)
+    n = round(seconds / DT)
+    t = np.arange(n) * DT
+    u, q = np.zeros(n), np.zeros(n)
+    q[0] = rig.reset(0.0)
+    v_est, alpha = 0.0, DT / (DT + 1.0 / (2 * math.pi * 60.0))  # the experiment's 60 Hz
+    for k in range(n):
+        if k:
+            v_est += alpha * ((q[k] - q[k - 1]) / DT - v_est)
+        u[k] = kp * (math.sin(w * t[k]) - q[k]) + kd * (w * math.cos(w * t[k]) - v_est)
+        if k + 1 < n:
+            q[k + 1] = rig.step(float(u[k]))
+    return Run(name, t, u, q)
+
+
+def test_a_run_whose_loop_runs_away_is_refused_by_name() -> None:
+    # Before, such runs were "diagnosed": inertia ×2000, drag_quadratic 167, Coulomb 4.4 N·m.
+    # The review's runs (sine at 1, 2, 5 rad/s, 6 s each), reproduced to the printed digits.
+    runs = [_runaway_pd_run(w, f"sine_{i:02d}") for i, w in enumerate((1.0, 2.0, 5.0))]
+    assert np.max(np.abs(runs[2].u)) > 1e5
+    with pytest.raises(ConfigError, match=r"run sine_00: its input grows .* runs away"):
+        diagnose(TILT, runs)

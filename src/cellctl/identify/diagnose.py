@@ -375,10 +375,36 @@ def equation_residual(model: AxisModel, data: FitData) -> Array:
     return np.asarray(tau - model.inertia * data.a - np.asarray(model.force_torque(data.q, data.v)))
 
 
+RUNAWAY = 100.0  # [-] an input whose peak grows this much, tenth by tenth, is a loop gone unstable
+
+
+def refuse_runaway(run: Run) -> None:
+    """Refuse a run whose input grows without bound (an unstable loop), naming it.
+
+    Such a run is no excitation: its last swings (a closed loop with a delay it cannot bear
+    reached 270 000 V) outweigh the rest in every fit and gap, and no bench delivers them.
+    A run whose input peaks, tenth by tenth of the run, never fall and end RUNAWAY times the
+    first non-zero peak is refused.
+    """
+    peaks = np.array([np.max(np.abs(part)) for part in np.array_split(run.u, 10) if part.size])
+    nonzero = peaks[peaks > 0.0]
+    if nonzero.size < 5 or not np.all(np.diff(nonzero) >= 0.0):
+        return
+    if nonzero[-1] >= RUNAWAY * nonzero[0]:
+        raise ConfigError(
+            f"run {run.name}: its input grows tenth by tenth from {nonzero[0]:.3g} to "
+            f"{nonzero[-1]:.3g} (×{nonzero[-1] / nonzero[0]:.3g}): a loop that runs away "
+            "(unstable), not an excitation; record it with a loop that holds the axis "
+            "(lower gains, or the delay in the tuning) and diagnose that"
+        )
+
+
 def diagnose(
     model: AxisModel, runs: Sequence[Run], options: DiagnoseOptions | None = None
 ) -> Diagnosis:
     opts = options or DiagnoseOptions()
+    for run in runs:
+        refuse_runaway(run)
     shortest = min(runs, key=lambda r: float(r.t[-1] - r.t[0]))
     seconds = float(shortest.t[-1] - shortest.t[0])
     if model.delay_seconds >= seconds / 2:  # the input would be held at its first value
