@@ -147,12 +147,10 @@ def test_an_unstable_loop_is_reported_not_a_traceback(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """A bandwidth far above the sample rate's diverged to NaN, and the encoder's floor raised
-    `ValueError: cannot convert float NaN to integer`."""
+    `ValueError: cannot convert float NaN to integer`; the experiment now names the option."""
     model = tmp_path / "tilt.toml"
     model.write_text(NO_SATURATION)
     argv = ["experiment", "sine", "--model", str(model), "--out-dir", str(tmp_path / "runs")]
     argv += ["--bandwidth", "1e4", "--frequencies", "5", "--seconds-each", "0.5"]
-    with pytest.warns(RuntimeWarning):  # numpy's overflow on the way to NaN
-        assert main(argv) == 2
-    err = capsys.readouterr().err
-    assert "the simulated axis ran away" in err and "lower --bandwidth" in err, err
+    assert main(argv) == 2
+    assert "--bandwidth" in capsys.readouterr().err

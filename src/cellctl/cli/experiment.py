@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import argparse
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 
@@ -27,7 +27,6 @@ from cellctl.cli.arguments import (
 )
 from cellctl.cli.outputs import check_output
 from cellctl.effects import AxisModel, load_axis_model
-from cellctl.errors import CellctlError
 from cellctl.identify.experiments import (
     STEADY_TAIL_S,
     V_MIN,
@@ -52,8 +51,6 @@ MIN_SAMPLES = 16  # samples a held level or a record must have (the experiments'
 # levels asked for hours or days, in a loop that shows no progress.
 MAX_PLANT_STEPS = 1e8
 BUDGET_ADVICE = "fewer or shorter runs, a longer --dt or fewer --substeps"
-
-T = TypeVar("T")
 
 
 def register(sub: Any) -> None:
@@ -225,19 +222,6 @@ def _check_out_dir(out_dir: Path, name: str, written: Sequence[str]) -> None:
         )
 
 
-def _simulated(work: Callable[[], T], advice: str) -> T:
-    """`work` on the simulated rig; an axis that runs away (its position NaN or infinite, which
-    the encoder's floor cannot read) is reported with `advice`, not as a traceback."""
-    try:
-        return work()
-    except CellctlError:
-        raise
-    except (ValueError, OverflowError) as error:
-        raise ExperimentError(
-            f"the simulated axis ran away (its position is no longer finite: {error}); {advice}"
-        ) from None
-
-
 def _written(paths: list[Path], out_dir: Path) -> None:
     print(f"  wrote {len(paths)} runs to {out_dir}")
 
@@ -261,12 +245,7 @@ def _step_sweep(args: argparse.Namespace) -> int:
     model = load_axis_model(args.model)
     levels = np.linspace(low, high, int(count))
     kick = 3.0 * float(np.max(np.abs(levels))) if args.kick is None else args.kick
-    runs = _simulated(
-        lambda: step_sweep(
-            _rig(args, model), levels, hold_s=args.hold, kick=kick, kick_s=args.kick_time
-        ),
-        "lower the --levels or --kick",
-    )
+    runs = step_sweep(_rig(args, model), levels, hold_s=args.hold, kick=kick, kick_s=args.kick_time)
     comment = (
         f"step sweep: kick {kick:g} × sgn(level) for {args.kick_time:g} s, then the level held "
         f"{args.hold:g} s\n{_rig_comment(args, model)}"
@@ -312,18 +291,14 @@ def _sine(args: argparse.Namespace) -> int:
         kp, kd = pd_gains(model.inertia, model.gain, bandwidth)
     else:
         kp, kd = args.kp, args.kd
-    runs = _simulated(
-        lambda: sine_excitation(
-            _rig(args, model),
-            args.frequencies,
-            args.amplitude,
-            seconds_each=args.seconds_each,
-            kp=kp,
-            kd=kd,
-            u_max=args.u_max,
-        ),
-        f"the loop is unstable at kp {kp:.4g}, kd {kd:.4g}: lower --bandwidth (or --kp and "
-        "--kd), or shorten --dt",
+    runs = sine_excitation(
+        _rig(args, model),
+        args.frequencies,
+        args.amplitude,
+        seconds_each=args.seconds_each,
+        kp=kp,
+        kd=kd,
+        u_max=args.u_max,
     )
     comment = (
         f"closed-loop sine tracking, amplitude {args.amplitude:g}, kp {kp:.6g}, kd {kd:.6g}\n"
@@ -346,7 +321,7 @@ def _free_decay(args: argparse.Namespace) -> int:
     _check_budget(args, samples, f"{samples:.4g} samples")
     _check_out_dir(args.out_dir, "free_decay", ["free_decay"])
     model = load_axis_model(args.model)
-    run = _simulated(lambda: free_decay(_rig(args, model), args.q0, args.seconds), "a smaller --q0")
+    run = free_decay(_rig(args, model), args.q0, args.seconds)
     comment = f"free decay from rest at {args.q0:g}, u = 0\n{_rig_comment(args, model)}"
     paths = save_runs([run], args.out_dir, model, comment)
     fit = fit_free_decay(run, model, coulomb=not args.no_coulomb)
