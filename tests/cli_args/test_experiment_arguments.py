@@ -154,3 +154,14 @@ def test_an_unstable_loop_is_reported_not_a_traceback(
     argv += ["--bandwidth", "1e4", "--frequencies", "5", "--seconds-each", "0.5"]
     assert main(argv) == 2
     assert "--bandwidth" in capsys.readouterr().err
+
+
+def test_the_sine_fit_recovers_the_saturated_axis_it_simulated(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The juggler's axis clips its torque: the fit took only the gain and printed an inertia
+    121 % high (0.029 for 0.0131), exit 0. It now takes what reaches the axis."""
+    argv = ["sine", "--out-dir", str(tmp_path), "--frequencies", "1", "5", "--seconds-each", "4"]
+    assert _run(*argv) == 0
+    fitted = capsys.readouterr().out.split("fitted: inertia ")[1]
+    assert float(fitted.split(",")[0]) == pytest.approx(0.0131, rel=0.02)

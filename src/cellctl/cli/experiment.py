@@ -305,7 +305,7 @@ def _sine(args: argparse.Namespace) -> int:
         f"{_rig_comment(args, model)}"
     )
     paths = save_runs(runs, args.out_dir, model, comment)
-    fit = fit_inertia_friction(runs, model.gain)
+    fit = fit_inertia_friction(runs, model)  # its gain, delay, deadzone, limits and gravity
     freqs = ", ".join(f"{w:g}" for w in args.frequencies)
     print(f"{model.name}: sine tracking at {freqs} rad/s, kp {kp:.4g}, kd {kd:.4g}")
     print(
