@@ -63,10 +63,15 @@ def test_the_daemon_runs_a_rig_campaign_and_reports_it_from_the_recording(tmp_pa
     command = [sys.executable, "-m", "cellctl", "run", str(path), "--headless"]
     command += ["--report", str(report_path), "--run-dir", str(tmp_path), "--no-progress"]
     done = subprocess.run(command, capture_output=True, text=True, timeout=120, check=False)
-    assert done.returncode == 0, done.stdout + done.stderr
     report = json.loads(report_path.read_text())
     assert report["ended_by"] == "task done"
+    # A 12 s hold cannot meet the 30 s hold target: the run ends as planned and exits 1, as a
+    # study cell whose target fails does (before, 0 whatever the targets).
+    assert done.returncode == 1, done.stdout + done.stderr
+    assert "cellctl: pendulum: targets not met" in done.stderr
     section = report["pendulum"]
+    assert section["targets_met"] is False
+    assert section["cases"]["nominal"]["targets"]["hold_30s_mse_no_rail"] is False
     assert section["summary_recorded"] and section["trials_recorded"] == 2
     nominal = section["cases"]["nominal"]
     assert nominal["swung_up"] == {"pendulum_energy": True}

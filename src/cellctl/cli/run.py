@@ -8,8 +8,9 @@ A cell file whose [cell] names a `study` is run in-process on a virtual clock (d
 faster than real time) instead of as device processes: `lps-drawing`, the sensor-based control
 comparison (`cellctl.study.lps_drawing_run`).
 
-Exit codes: 0 the task ran to its end; 1 the run ended otherwise (a safety stop, the duration,
-Ctrl-C); 2 the cell or its task was refused before any motion.
+Exit codes: 0 the task ran to its end and no rig missed its targets; 1 the run ended otherwise
+(a safety stop, a rig stopped, the duration, Ctrl-C), or a rig's `targets_met` is false, or a
+study cell's target failed; 2 the cell or its task was refused before any motion.
 """
 
 from __future__ import annotations
@@ -46,7 +47,12 @@ PAGE_SETTLE_S = 1.5  # [s] after the first page connects (its 3-D view is up): i
 
 
 def register(sub: Any) -> None:
-    p = sub.add_parser("run", help="run a cell: devices as processes on Zenoh, recorded")
+    p = sub.add_parser(
+        "run",
+        help="run a cell: devices as processes on Zenoh, recorded",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("cell", type=Path, help="cell file, e.g. cells/fixtureless.toml")
     view = p.add_mutually_exclusive_group()
     view.add_argument("--headless", action="store_true", help="no viewer (the default)")
@@ -133,10 +139,23 @@ def _run(args: argparse.Namespace) -> int:
         if viewer is not None:
             viewer.close()
     _summary(report)
-    return 0 if report.get("ended_by") == "task done" else 1
+    return _exit_code(report)
+
+
+def _exit_code(report: dict[str, Any]) -> int:
+    """0 when the task ran to its end and no rig missed its targets (a rig without targets,
+    the juggler, reports its figures alone), else 1."""
+    if report.get("ended_by") != "task done":
+        return 1
+    missed = [rig for rig in RIGS if report.get(rig, {}).get("targets_met") is False]
+    if missed:
+        print(f"cellctl: {', '.join(missed)}: targets not met", file=sys.stderr)
+        return 1
+    return 0
 
 
 STUDIES = ("lps-drawing",)  # cell files run in-process ([cell].study)
+RIGS = ("juggler", "pendulum")  # the report sections a rig's summary goes into
 _PROCESS_ONLY = ("view", "duration", "task", "port", "throws", "throw", "compare_uncorrected")
 
 
@@ -292,7 +311,7 @@ def _summary(report: dict[str, Any]) -> None:
     for name in ("uncorrected",):
         if name in report:
             print(line(f"{report['cell']} ({name})", report[name]))
-    for rig in ("juggler", "pendulum"):
+    for rig in RIGS:
         if rig in report:
             print(f"{rig}: {_rig_line(report[rig])}")
 
