@@ -17,7 +17,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -42,6 +42,8 @@ Mask = NDArray[np.bool_]
 MIN_IMPROVEMENT = 0.10  # [-] a move must shrink the select-block gap by this share
 GAP_RESOLUTION = 0.01  # [-] ... and by this much: finer gains are at the data's resolution
 PARSIMONY = 0.03  # [-] moves this close to the best (penalized) gap count as equally good
+BREAKAWAY_MARGIN_UNFORCED = 0.03  # [-] a free decay's breakaway from stuck samples must predict
+# this much better than fs = fc (its stuck samples are mostly slow swings' turning points)
 PENALTY = 0.03  # [-] relative gap each fitted number a move adds must buy
 SIGNIFICANT = 0.10  # [-] relative change that makes a re-fitted parameter "corrected"
 EXPLAINED_GAP = 0.25  # [-] "explains the data" needs a gap below this with nothing named;
@@ -399,6 +401,31 @@ def refuse_runaway(run: Run) -> None:
         )
 
 
+def _with_and_without_breakaway(
+    fitted: AxisModel,
+    stuck: FitData,
+    select_gap: Callable[[AxisModel], float],
+    move: Move,
+    unforced: bool,
+) -> list[tuple[float, Move, AxisModel]]:
+    """A move's fitted model scored as fitted (fs = fc) and with the level the stuck samples
+    withstood as its breakaway, which the equation error cannot see (it lives at rest). Both go
+    on to the ranking and the polish, where the breakaway of forced runs — the axis held by its
+    friction against the input — shows (the CRS waist's fs = 0.60). Without input (a free decay)
+    the stuck samples are mostly the turning points of slow swings, where the encoder stands
+    still for a while under a large torque: there the breakaway replaces fs = fc only if it
+    predicts better by BREAKAWAY_MARGIN_UNFORCED (unchecked, fs came out 3.4× the truth)."""
+    stiffer = _with_breakaway(fitted, stuck)
+    g_fitted = select_gap(fitted)
+    if stiffer == fitted:
+        return [(g_fitted, move, fitted)]
+    g_stiffer = select_gap(stiffer)
+    if not unforced:
+        return [(g_fitted, move, fitted), (g_stiffer, move, stiffer)]
+    better = g_stiffer < (1.0 - BREAKAWAY_MARGIN_UNFORCED) * g_fitted
+    return [(g_stiffer, move, stiffer) if better else (g_fitted, move, fitted)]
+
+
 def diagnose(
     model: AxisModel, runs: Sequence[Run], options: DiagnoseOptions | None = None
 ) -> Diagnosis:
@@ -443,17 +470,7 @@ def diagnose(
         moves = _moves(current, unforced=unforced)
         for move in tqdm(moves, desc="candidate moves", disable=not opts.progress, leave=False):
             fitted = fit(current, train, move).model
-            # The breakaway is not seen by the equation error (it lives at rest): the level the
-            # stuck samples withstood replaces the fitted fs = fc only if it predicts better by
-            # PARSIMONY. The stuck samples include the turning points of slow swings, where the
-            # encoder stands still for a while under a large torque (a free decay's): a level
-            # from them that predicts no better is not a breakaway the data show.
-            g_fitted = select_gap(fitted)
-            stiffer = _with_breakaway(fitted, stuck)
-            g_stiffer = select_gap(stiffer) if stiffer != fitted else np.inf
-            if g_stiffer < (1.0 - PARSIMONY) * g_fitted:
-                fitted, g_fitted = stiffer, g_stiffer
-            scored.append((g_fitted, move, fitted))
+            scored += _with_and_without_breakaway(fitted, stuck, select_gap, move, unforced)
         # The fast fits rank the moves; the best few are polished by simulation error (their
         # equation-error biases differ) before the choice is made.
         scored.sort(key=lambda s: _penalized(s[0], s[1]))
