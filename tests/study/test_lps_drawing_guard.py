@@ -8,9 +8,11 @@ import numpy as np
 import pytest
 
 from cellctl.errors import ConfigError
+from cellctl.sensors.hybrid import HybridSample
 from cellctl.study.lps_drawing_config import parse_lps_drawing
 from cellctl.study.lps_drawing_guard import Guard, GuardInput, GuardSpec, Retreat
 from cellctl.study.lps_drawing_run import CELLS_DIR, load_cell_tables, run_lps_drawing
+from cellctl.study.lps_drawing_world import World
 
 CELL = CELLS_DIR / "lps-drawing.toml"
 J = np.hstack([np.eye(3), np.zeros((3, 2))])  # tip moves as the first three joints
@@ -116,3 +118,22 @@ def test_bad_limits_are_named(guard: dict[str, Any], match: str) -> None:
 def test_the_cell_file_states_the_limits() -> None:
     guard = parse_lps_drawing(load_cell_tables(CELL), base_dir=CELL.parent).guard
     assert guard == GuardSpec(max_force=3.0, max_innovation=0.002, max_path_error=0.002)
+
+
+def test_a_tip_sensor_jump_trips_the_guard_through_a_learning_estimator(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The tip LPS steps 2.2 mm at 1.8 s while Broyden keeps learning: the guard must judge the
+    sample on the estimate from before it. The estimate that had folded the sample in explained
+    12 % of the jump (1.93 mm, under the 2 mm limit) and the arm drew on."""
+    jump_at, jump = 1.8, np.array([0.0022, 0.0, 0.0])  # [s], [m] in S
+    arrived = World.arrived
+
+    def jumped(self: World) -> list[HybridSample]:
+        return [s._replace(p_S=s.p_S + jump) if s.stamp >= jump_at else s for s in arrived(self)]
+
+    monkeypatch.setattr(World, "arrived", jumped)
+    r = _run(estimator={"kind": "broyden"})
+    assert r["stopped"] is not None, "the jump went unseen"
+    assert r["stopped"]["t_s"] == pytest.approx(jump_at)
+    assert "LPS innovation 2.2" in r["stopped"]["reason"]

@@ -295,9 +295,16 @@ def run_sensor_based(
             J_prior = None if prior_R is None else prior_R @ arm.jacobian(q_s)[:3]
             if with_model and isinstance(estimator, WindowedJacobian):
                 estimator.set_prior(J_prior)
+            # The guard judges the sample on the estimate from before it: an estimate that has
+            # folded the sample in already explains part of a jump in it (Broyden had hidden
+            # 12 % of a 2.5 mm one, windowed and RLS 1-2 %).
+            J_before = estimator.J
             report = estimator.update(q_s, sample.p_S)
+            if analytic:
+                J_S = J_guard = R_SB @ arm.jacobian(q_s)[:3]
+            else:
+                J_S, J_guard = report.J, J_before
             J_true = R_SB @ world.truth.jacobian(q_s)
-            J_S = R_SB @ arm.jacobian(q_s)[:3] if analytic else report.J
             j_t.append(sample.stamp)
             j_err.append(frobenius_error(J_S, J_true))
             j_prior_err.append(math.nan if J_prior is None else frobenius_error(J_prior, J_true))
@@ -324,7 +331,7 @@ def run_sensor_based(
                     t=sample.stamp,
                     q=q_s,
                     p_S=sample.p_S,
-                    J_S=J_S,
+                    J_S=J_guard,
                     e_P=path - sample.p_P,
                     force=sample.normal_force,
                     pressing=down,

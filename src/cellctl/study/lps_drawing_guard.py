@@ -9,7 +9,8 @@ after the exploration the guard checks three things against `GuardSpec`'s limits
 - the measured contact force, past `max_force` [N];
 - the innovation: the measured tip p_S against its prediction from the previous sample,
   p_S,prev + Ĵ·(q − q_prev), past `max_innovation` [m] (a sensor that jumps, or a Jacobian
-  that no longer describes the arm);
+  that no longer describes the arm). Ĵ is the estimate from *before* the sample: one that has
+  folded the sample in already explains part of a jump in it;
 - the in-plane distance from the path while the pen is meant to be down, past
   `max_path_error` [m] (a sensor that is consistent but late or wrong).
 
@@ -60,7 +61,7 @@ class GuardInput(NamedTuple):
     t: float  # [s] the sample's stamp
     q: Array  # (5,) [rad] the encoders at the stamp
     p_S: Array  # (3,) [m] the measured tip in S
-    J_S: Array  # (3, 5) [m/rad] the Jacobian the servo uses
+    J_S: Array  # (3, 5) [m/rad] the Jacobian estimated before this sample (not fed it yet)
     e_P: Array  # (3,) [m] path − tip in P, as measured
     force: float  # [N] the measured contact force
     pressing: bool  # the pen is meant to be on the paper
