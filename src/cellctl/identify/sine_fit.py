@@ -101,8 +101,10 @@ def fit_inertia_friction(
     [t_k, t_k + dt). v and a are then the Savitzky–Golay derivatives (docs/derivatives.md).
     Samples within a window of a reversal, of |v| ≤ v_min (default 5 % of the largest |v|), of
     the actuator at its limit or of a run's ends are left out; runs where the limit holds most
-    moving samples are refused (the command does not say the torque there), and so is a fit
-    whose residual is more than MAX_RESIDUAL_SHARE of the torque's spread.
+    moving samples are refused (the command does not say the torque there). The residual is
+    returned (`rms`), not judged: it cannot tell a biased fit from a good one (a deadzone left
+    out of the model gave J +13 % at an RMS of about 6 % of the torque's spread, about 2 % with
+    it), so a model that may lack an effect is a question for `model diagnose` on the runs.
     """
     model, gain = (axis, axis.gain) if isinstance(axis, AxisModel) else (None, float(axis))
     a_all: list[Array] = []
