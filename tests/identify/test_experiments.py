@@ -35,6 +35,7 @@ from cellctl.identify.experiments import (
     fit_inertia_friction,
     free_decay,
     pd_gains,
+    run_names,
     save_runs,
     sine_excitation,
     steady_state_curve,
@@ -121,6 +122,16 @@ def test_sine_excitation_fits_inertia_and_friction_together() -> None:
     assert close(fit.inertia, INERTIA)
     assert close(fit.fc_pos, FC_POS) and close(fit.fc_neg, FC_NEG)
     assert close(fit.b, B)
+
+
+def test_the_experiments_name_their_runs_as_run_names_says() -> None:
+    """`experiment` checks a folder for stale runs by these names: had it rebuilt them itself,
+    a change of naming here would have let two experiments' runs mix unseen."""
+    rig = SimulatedAxis(tilt(Viscous(b=B)), DT, QUANTUM)
+    steps = step_sweep(rig, [-1.0, 0.0, 1.0], hold_s=0.02, kick=1.0, kick_s=0.0, name="step")
+    assert [r.name for r in steps] == run_names("step", 3) == ["step_00", "step_01", "step_02"]
+    sines = sine_excitation(rig, [1.0, 2.0], 0.1, seconds_each=0.05, kp=1.0, kd=0.0, name="s")
+    assert [r.name for r in sines] == run_names("s", 2)
 
 
 @pytest.mark.parametrize("fc", [0.0, 0.003])

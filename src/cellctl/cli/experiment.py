@@ -37,6 +37,7 @@ from cellctl.identify.experiments import (
     fit_inertia_friction,
     free_decay,
     pd_gains,
+    run_names,
     save_runs,
     sine_excitation,
     steady_state_curve,
@@ -240,8 +241,7 @@ def _step_sweep(args: argparse.Namespace) -> int:
         )
     per_run = args.kick_time / args.dt + n_hold
     _check_budget(args, count * per_run, f"{count:g} levels × {per_run:.4g} samples")
-    names = [f"step_{i:02d}" for i in range(int(count))]
-    _check_out_dir(args.out_dir, "step", names)
+    _check_out_dir(args.out_dir, "step", run_names("step", int(count)))
     model = load_axis_model(args.model)
     levels = np.linspace(low, high, int(count))
     kick = 3.0 * float(np.max(np.abs(levels))) if args.kick is None else args.kick
@@ -284,7 +284,7 @@ def _sine(args: argparse.Namespace) -> int:
     option = "--seconds-each" if args.seconds_each is not None else "the default run of"
     samples = sum(_samples(x, option, args.dt) for x in seconds)
     _check_budget(args, samples, f"{len(seconds)} runs of {samples / len(seconds):.4g} samples")
-    _check_out_dir(args.out_dir, "sine", [f"sine_{i:02d}" for i in range(len(seconds))])
+    _check_out_dir(args.out_dir, "sine", run_names("sine", len(seconds)))
     model = load_axis_model(args.model)
     if args.kp is None:
         bandwidth = BANDWIDTH_HZ if args.bandwidth is None else args.bandwidth

@@ -80,6 +80,7 @@ __all__ = [
     "fit_inertia_friction",
     "free_decay",
     "pd_gains",
+    "run_names",
     "save_runs",
     "sine_excitation",
     "steady_state_curve",
@@ -105,6 +106,12 @@ def _samples(seconds: float, dt: float, what: str) -> int:
     return round(seconds / dt)
 
 
+def run_names(name: str, count: int) -> list[str]:
+    """The names of a `count`-run experiment's runs, "{name}_00" … in order: what `step_sweep`
+    and `sine_excitation` name theirs, and so what a folder of their CSVs holds."""
+    return [f"{name}_{i:02d}" for i in range(count)]
+
+
 # ---- the juggler's step sweep ---------------------------------------------------------------
 
 
@@ -121,7 +128,7 @@ def step_sweep(
 
     Each run is `kick`·sgn(level) for kick_s [s] (the juggler used 5 V for 0.25 s: it breaks
     stiction, so levels below the breakaway that can keep the axis moving do), then the level
-    for hold_s [s]. Level 0 gets no kick. Runs are named "{name}_{i:02d}".
+    for hold_s [s]. Level 0 gets no kick. Runs are named by `run_names(name, …)`.
     """
     x = np.asarray(levels, dtype=np.float64)
     if x.ndim != 1 or x.size == 0 or not np.all(np.isfinite(x)):
@@ -133,9 +140,9 @@ def step_sweep(
     if n_hold < 16:
         raise ExperimentError(f"step_sweep: hold_s = {hold_s} s holds fewer than 16 samples")
     runs = []
-    for i, level in enumerate(x.tolist()):
+    for run_name, level in zip(run_names(name, x.size), x.tolist(), strict=True):
         u = np.concatenate([np.full(n_kick, kick * np.sign(level)), np.full(n_hold, level)])
-        runs.append(_record(rig, u, 0.0, f"{name}_{i:02d}"))
+        runs.append(_record(rig, u, 0.0, run_name))
     return runs
 
 
@@ -172,7 +179,7 @@ def sine_excitation(
 
     u = kp·(r − q_meas) + kd·(ṙ − v_est), clipped to ±u_max, with v_est the encoder difference
     low-passed at VELOCITY_CUTOFF_HZ; the recorded u is the command actually sent. Each run
-    lasts seconds_each [s] (default: two periods, at least 4 s). Runs are "{name}_{i:02d}".
+    lasts seconds_each [s] (default: two periods, at least 4 s). Runs are `run_names(name, …)`.
     A loop that stops tracking (|r − q| above DIVERGED_ERROR times the amplitude, or a command
     that is not finite: gains that destabilize the axis, a delay they do not allow for) is
     refused where it happens, before its run is kept.
@@ -189,7 +196,8 @@ def sine_excitation(
     dt = rig.dt
     alpha = dt / (dt + 1.0 / (2.0 * math.pi * VELOCITY_CUTOFF_HZ))
     runs = []
-    for i, w in enumerate(frequencies_rad_s):
+    names = run_names(name, len(frequencies_rad_s))
+    for run_name, w in zip(names, frequencies_rad_s, strict=True):
         if not (math.isfinite(w) and w > 0.0):
             raise ExperimentError(f"sine_excitation: frequency {w} rad/s must be > 0")
         seconds = max(4.0 * math.pi / w, 4.0) if seconds_each is None else seconds_each
@@ -215,7 +223,7 @@ def sine_excitation(
             u[k] = min(max(cmd, -u_max), u_max)
             if k + 1 < n:
                 q[k + 1] = rig.step(float(u[k]))
-        runs.append(Run(f"{name}_{i:02d}", t, u, q))
+        runs.append(Run(run_name, t, u, q))
     return runs
 
 
