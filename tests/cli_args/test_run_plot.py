@@ -87,7 +87,9 @@ def test_a_study_cells_plot_that_fails_keeps_the_report(
     monkeypatch.setattr(cellctl.study.lps_drawing_plot, "plot_lps_drawing", _unknown_format)
     report = tmp_path / "r.json"
     argv = ["run", str(CELLS / "lps-drawing.toml"), "--plot", str(tmp_path / "p.png")]
-    assert main([*argv, "--report", str(report), "--no-progress"]) == 0
+    # The report is kept, and the exit code says the figure asked for is missing, as demo's
+    # and study's do (before, 0).
+    assert main([*argv, "--report", str(report), "--no-progress"]) == 1
     written = json.loads(report.read_text())
     assert written["model_based_rms_mm"] == 3.0
     assert "cannot write the figure: Format 'jpgg'" in written["plot_error"]
@@ -126,3 +128,12 @@ def test_run_cell_refuses_a_plot_of_a_rig_cell_before_the_campaign(
     options = RunOptions(run_dir=tmp_path / "runs", progress=False, plot=tmp_path / "p.png")
     with pytest.raises(ConfigError, match="the cell has no robot"):
         run_cell(load_cell(CELLS / "juggler.toml"), options, threading.Event())
+
+
+def test_a_run_whose_figure_failed_exits_1_with_its_report() -> None:
+    """The figure asked for is missing: exit 1, as demo and study exit, report or not."""
+    from cellctl.cli.run import _exit_code
+
+    assert _exit_code({"ended_by": "task done"}) == 0
+    assert _exit_code({"ended_by": "task done", "plot_error": "--plot p.png: ..."}) == 1
+    assert _exit_code({"ended_by": "stale tracker"}) == 1

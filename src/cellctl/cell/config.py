@@ -147,6 +147,16 @@ class CellFile:
             raise ConfigError(f"{self.path}: the cell has no robot (no [robot] table)")
         return self.arm
 
+    def check_plot(self, plot: Path | None) -> None:
+        """A plot draws the robot's ink and tip error: refused for a cell with no robot before
+        anything runs (it had been refused after the rigs' whole campaign)."""
+        if plot is not None and self.arm is None:
+            rigs = ", ".join(self.rigs) or "none"
+            raise ConfigError(
+                f"{self.path}: --plot draws the robot's ink and tip error, and the cell has "
+                f"no robot (rigs: {rigs})"
+            )
+
     # The arm's parts, for the many callers that only deal with the fixtureless cell.
     @property
     def task(self) -> Path:

@@ -3,7 +3,6 @@ write the report."""
 
 from __future__ import annotations
 
-import json
 import logging
 import threading
 from dataclasses import dataclass, replace
@@ -15,7 +14,7 @@ from cellctl.cell.config import CellFile
 from cellctl.cell.daemon import Faults, run_phase
 from cellctl.cell.plot import plot_runs
 from cellctl.cell.premotion import check_before_motion
-from cellctl.errors import ConfigError
+from cellctl.outputs import draw_figure, write_json
 
 logger = logging.getLogger("cellctl.cell")
 
@@ -40,8 +39,7 @@ def run_cell(
 ) -> dict[str, Any]:
     """Run the cell (and its uncorrected twin if asked) and return the report."""
     stop = interrupted or threading.Event()
-    if options.plot is not None and cell.arm is None:  # before the campaign, not after it
-        raise ConfigError(f"{cell.path}: a plot draws the robot's ink, and the cell has no robot")
+    cell.check_plot(options.plot)  # before the campaign, not after it
     options.run_dir.mkdir(parents=True, exist_ok=True)
     report: dict[str, Any] = {"cell": cell.name, "cell_file": str(cell.path)}
     if cell.arm is not None:
@@ -83,21 +81,13 @@ def run_cell(
         else:
             report[name] = figures
     if options.plot is not None and traces:
-        try:  # a plot that cannot be written must not cost the report
-            options.plot.parent.mkdir(parents=True, exist_ok=True)
-            plot_runs(traces, options.plot, f"{cell.name}: {cell.task.name}")
+        title = f"{cell.name}: {cell.task.name}"
+        failed = draw_figure(lambda path: plot_runs(traces, path, title), options.plot)
+        if failed is None:
             report["plot"] = str(options.plot)
-        except (OSError, ValueError) as error:  # ValueError: a format matplotlib lacks
-            logger.error("%s: cannot write the plot: %s", options.plot, error)
-            report["plot_error"] = f"{options.plot}: {error}"
+        else:  # a plot that cannot be written must not cost the report
+            logger.error("%s", failed)
+            report["plot_error"] = failed
     if options.report is not None:
-        write_report(report, options.report)
+        write_json(report, options.report, "--report")
     return report
-
-
-def write_report(report: dict[str, Any], path: Path) -> None:
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(report, indent=2) + "\n")
-    except OSError as error:
-        raise ConfigError(f"{path}: cannot write the report: {error.strerror}") from None

@@ -5,7 +5,6 @@ cell's calibration file and print the residual."""
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import sys
 from pathlib import Path
@@ -15,6 +14,7 @@ from cellctl.calibration import METHODS
 from cellctl.cell.calibrate import calibrate_cell
 from cellctl.cell.config import load_cell
 from cellctl.cli.outputs import check_output
+from cellctl.outputs import write_json
 
 
 def register(sub: Any) -> None:
@@ -44,7 +44,7 @@ def _tracker(args: argparse.Namespace) -> int:
         cell, progress=sys.stderr.isatty(), path=args.output, method=args.method
     )
     if args.json is not None:
-        args.json.write_text(json.dumps(figures, indent=2) + "\n")
+        write_json(figures, args.json, "--json")
     print(
         f"{cell.name}: X_BS within {figures['X_BS_position_error_mm']:.2f} mm and "
         f"{figures['X_BS_angle_error_deg']:.3f} deg of the truth; distortion left "

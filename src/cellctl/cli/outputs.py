@@ -1,14 +1,11 @@
 """Outputs a command writes at the end of long work, checked before the work starts: a path
 that cannot be written (or a figure whose format matplotlib does not know) is refused at once,
-not after a run or a calibration is done and lost."""
+not after a run or a calibration is done and lost. The writing itself: `cellctl.outputs`."""
 
 from __future__ import annotations
 
-import json
 import os
-from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 from cellctl.errors import ConfigError
 
@@ -21,6 +18,10 @@ def check_output(path: Path | None, option: str, *, directory: bool = False) -> 
     if path.exists() and path.is_dir() != directory:
         kind = "a file" if directory else "a directory"
         raise ConfigError(f"{option} {path}: is {kind}")
+    if path.exists() and not directory:  # overwritten in place: its folder need not be writable
+        if not os.access(path, os.W_OK):
+            raise ConfigError(f"{option} {path}: the file is not writable")
+        return
     existing = path if directory and path.exists() else path.parent
     while not existing.exists():  # the writers make the missing folders
         existing = existing.parent
@@ -46,25 +47,3 @@ def check_plot(path: Path | None, option: str = "--plot") -> None:
             f"{option} {path}: matplotlib cannot write {path.suffix!r} figures "
             f"(formats: {', '.join(sorted(formats))})"
         )
-
-
-def write_json(data: Any, path: Path, option: str) -> None:
-    """Write `data` as JSON to `path` (given as `option`), making its folders; a failure is a
-    ConfigError naming the option and the path, not a traceback."""
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
-    except OSError as error:
-        raise ConfigError(f"{option} {path}: cannot write it: {error.strerror}") from None
-
-
-def draw_figure(draw: Callable[[Path], object], path: Path, option: str = "--plot") -> str | None:
-    """Draw a figure with `draw(path)`, making its folders. A figure comes after the report it
-    illustrates and must never cost it: a failure is returned as text (None: drawn), for the
-    command to print, or to put in the report, before it ends."""
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        draw(path)
-    except (OSError, ValueError) as error:  # ValueError: a format matplotlib does not know
-        return f"{option} {path}: cannot write the figure: {error}"
-    return None

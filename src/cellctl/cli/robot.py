@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from cellctl.cli.outputs import check_output
-from cellctl.errors import ConfigError
+from cellctl.outputs import write_text
 from cellctl.robots import load_arm
 
 
@@ -27,9 +27,5 @@ def _urdf(args: argparse.Namespace) -> int:
     if args.output is None:
         sys.stdout.write(text)
         return 0
-    try:
-        args.output.parent.mkdir(parents=True, exist_ok=True)
-        args.output.write_text(text, encoding="utf-8")
-    except OSError as error:  # a full disk, a device that refuses writes
-        raise ConfigError(f"-o {args.output}: cannot write it: {error.strerror}") from None
+    write_text(text, args.output, "-o")
     return 0

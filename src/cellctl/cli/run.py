@@ -28,8 +28,9 @@ from typing import TYPE_CHECKING, Any
 from tqdm import tqdm
 
 from cellctl.cli.arguments import base_port, http_port
-from cellctl.cli.outputs import check_output, check_plot, draw_figure
+from cellctl.cli.outputs import check_output, check_plot
 from cellctl.errors import ConfigError
+from cellctl.outputs import draw_figure, write_json
 from cellctl.tomlfile import read_toml
 
 if TYPE_CHECKING:
@@ -109,7 +110,7 @@ def _run(args: argparse.Namespace) -> int:
     first_page = _first_page(server) if server is not None else None
     try:
         cell = _load(args)
-        _check_plot_applies(args.plot, cell)
+        cell.check_plot(args.plot)
     except BaseException:
         if server is not None:
             server.stop()
@@ -143,9 +144,9 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _exit_code(report: dict[str, Any]) -> int:
-    """0 when the task ran to its end and no rig missed its targets (a rig without targets,
-    the juggler, reports its figures alone), else 1."""
-    if report.get("ended_by") != "task done":
+    """0 when the task ran to its end, no rig missed its targets (a rig without targets, the
+    juggler, reports its figures alone) and the figure asked for was drawn, else 1."""
+    if report.get("ended_by") != "task done" or "plot_error" in report:
         return 1
     missed = [rig for rig in RIGS if report.get(rig, {}).get("targets_met") is False]
     if missed:
@@ -174,7 +175,6 @@ def _study_of(path: Path) -> str | None:
 
 def _run_study(args: argparse.Namespace, study: str) -> int:
     """The lps-drawing comparison: both runs in-process, the report and the plot."""
-    from cellctl.cell.run import write_report
     from cellctl.study.lps_drawing_run import load_cell_tables, run_lps_drawing
 
     given = [name for name in _PROCESS_ONLY if getattr(args, name) not in (None, False)]
@@ -210,14 +210,15 @@ def _run_study(args: argparse.Namespace, study: str) -> int:
             logging.getLogger("cellctl").error("%s", failed)
             report["plot_error"] = failed
     if args.report is not None:
-        write_report(report, args.report)
+        write_json(report, args.report, "--report")
     print(
         f"{args.cell.stem}: model-based {report['model_based_rms_mm']:.3f} mm RMS, "
         f"sensor-based {report['sensor_based_rms_mm']:.3f} mm RMS, pen force "
         f"{report['force_rms_n']:.3f} N RMS off its set-point, Jacobian within "
         f"{100 * report['jacobian_error_max_after_1s']:.1f} % after 1 s"
     )
-    return 0 if all(report.get("targets", {}).values()) else 1
+    met = all(report.get("targets", {}).values()) and "plot_error" not in report
+    return 0 if met else 1
 
 
 def _load(args: argparse.Namespace) -> CellFile:
@@ -233,16 +234,6 @@ def _load(args: argparse.Namespace) -> CellFile:
     if juggler:
         cell = cell.with_rig_settings("juggler", **juggler)
     return cell
-
-
-def _check_plot_applies(plot: Path | None, cell: CellFile) -> None:
-    """A plot of a cell with no robot is refused now, not after the campaign."""
-    if plot is not None and cell.arm is None:
-        rigs = ", ".join(cell.rigs) or "none"
-        raise ConfigError(
-            f"{cell.path}: --plot draws the robot's ink and tip error, and the cell has no "
-            f"robot (rigs: {rigs})"
-        )
 
 
 def _serve(port: int) -> viser.ViserServer:

@@ -8,8 +8,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from cellctl.cli.outputs import check_output, check_plot, draw_figure, write_json
+from cellctl.cli.outputs import check_output, check_plot
 from cellctl.effects import load_axis_model
+from cellctl.outputs import draw_figure, write_json
 from cellctl.study.rigs import RIGS, load_rig
 
 
