@@ -14,6 +14,8 @@ import pytest
 import cellctl.study.friction_study
 import cellctl.study.plot
 from cellctl.cli import demo, main
+from cellctl.cli.outputs import check_output
+from cellctl.errors import ConfigError
 
 
 def _started(*_args: Any, **_kwargs: Any) -> None:
@@ -174,3 +176,40 @@ def test_a_urdf_output_that_cannot_be_written_is_refused(
 def test_a_full_disk_is_a_message_not_a_traceback(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["robot", "urdf", "crs-a255", "-o", "/dev/full"]) == 2
     assert "-o /dev/full: cannot write it: No space left on device" in capsys.readouterr().err
+
+
+def test_only_the_arms_own_refusals_are_blamed_on_the_palettes_speed(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Every CellctlError of the run was reworded as "the arm cannot follow the palette …
+    (a lower --speed or --turn)"; an error that is not ruckig's or the IK's keeps its words."""
+    import cellctl.cli.demo
+
+    def refuses(*_args: object, **_kwargs: object) -> None:
+        raise ConfigError("the tracker spec's rate_hz must be > 0")
+
+    monkeypatch.setattr(cellctl.cli.demo, "run_fixtureless", refuses)
+    assert main(["demo", "fixtureless", "--laps", "0.3"]) == 2
+    err = capsys.readouterr().err
+    assert "rate_hz must be > 0" in err and "--speed" not in err, err
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root may write any file: os.access says yes")
+def test_an_existing_file_is_judged_by_its_own_permission(tmp_path: Path) -> None:
+    """Before, only the folder was: a read-only file passed, and failed after the work; a
+    writable file in a read-only folder (/dev/stdout for a user) was refused."""
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    locked, open_file = folder / "locked.json", folder / "open.json"
+    locked.write_text("{}")
+    open_file.write_text("{}")
+    locked.chmod(0o444)
+    folder.chmod(0o555)
+    try:
+        with pytest.raises(ConfigError, match="the file is not writable"):
+            check_output(locked, "--json")
+        check_output(open_file, "--json")  # overwritten in place: the folder's mode is no matter
+        with pytest.raises(ConfigError, match="is not writable"):
+            check_output(folder / "new.json", "--json")
+    finally:
+        folder.chmod(0o755)

@@ -71,27 +71,25 @@ def positive_int(text: str) -> int:
     return value
 
 
-def http_port(text: str) -> int:
-    """A TCP port a page is served on, 1 to 65535 (a port out of range failed in the web
-    server's own thread, and the command hung)."""
+def _port(text: str, highest: int, what: str) -> int:
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a port number") from None
-    if not 1 <= value <= 65535:
-        raise argparse.ArgumentTypeError(f"{text}: a port is 1 to 65535")
+    if not 1 <= value <= highest:
+        raise argparse.ArgumentTypeError(f"{text}: {what} is 1 to {highest}")
     return value
+
+
+def http_port(text: str) -> int:
+    """A TCP port a page is served on, 1 to 65535 (a port out of range failed in the web
+    server's own thread, and the command hung)."""
+    return _port(text, 65535, "a port")
 
 
 def base_port(text: str) -> int:
     """A cell's bus base port, 1 to 65000, as [bus].port: device i listens on port + i."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a port number") from None
-    if not 1 <= value <= 65000:
-        raise argparse.ArgumentTypeError(f"{text}: a base port is 1 to 65000")
-    return value
+    return _port(text, 65000, "a base port")
 
 
 def check_budget(amount: float, limit: float, unit: str, what: str, advice: str) -> None:

@@ -15,13 +15,15 @@ from cellctl.cli.arguments import (
     nonnegative_float,
     positive_float,
 )
-from cellctl.cli.outputs import check_output, check_plot, draw_figure, write_json
+from cellctl.cli.outputs import check_output, check_plot
 from cellctl.control.arm_loop import ArmLoopConfig
 from cellctl.demo import plot_run, run_ellipse
-from cellctl.errors import CellctlError, ConfigError
+from cellctl.errors import ConfigError, UnreachableError
 from cellctl.fixtureless import FixturelessSetup, calibrate, run_fixtureless
+from cellctl.outputs import draw_figure, write_json
 from cellctl.planning.palette_motion import PaletteMotion
 from cellctl.planning.paths import Ellipse
+from cellctl.planning.setpoints import SetpointError
 from cellctl.robots import load_arm
 from cellctl.sensors.tracker import TrackerSpec
 
@@ -158,7 +160,7 @@ def _fixtureless(args: argparse.Namespace) -> int:
         )
     try:
         report = run_fixtureless(arm, setup, progress=True).report() | extra
-    except CellctlError as error:  # ruckig's or the IK's words: say which option moved it
+    except (SetpointError, UnreachableError) as error:  # ruckig's or the IK's: name the option
         raise ConfigError(
             f"the arm cannot follow the palette moving {args.motion!r} at --speed "
             f"{args.speed:g} m/s, turning up to --turn {args.turn:g} rad/s (a lower --speed "

@@ -90,7 +90,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         type=int,
         default=os.getppid(),
         metavar="PID",
-        help="stop once this parent process is gone (the one that started it)",
+        help="the pid of this process's parent, its supervisor: once the parent is another "
+        "process (the supervisor died), the device stops (default: the parent at start)",
     )
     args = parser.parse_args(argv)
     logging.basicConfig(

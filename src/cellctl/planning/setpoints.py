@@ -30,6 +30,12 @@ from ruckig import RuckigError
 from cellctl.errors import CellctlError
 from cellctl.geometry import Array
 
+
+class SetpointError(CellctlError):
+    """The stream cannot follow its target: a target that is not finite, or one ruckig refuses
+    (past a limit it validates)."""
+
+
 VELOCITY_CUTOFF_HZ = 20.0  # [Hz] low-pass on a stepping target's velocity (kp undoes its lag)
 STEPPING_HOLD = 200  # ticks a stepping target keeps the velocity mode after its last step
 PREVIEW_STRETCH = 3.0  # a preview planned longer than this × its horizon is given up
@@ -124,7 +130,7 @@ class SetpointStream:
         vt = np.zeros(n) if target_v is None else np.asarray(target_v, dtype=float).reshape(n)
         at = np.zeros(n) if target_a is None else np.asarray(target_a, dtype=float).reshape(n)
         if not (np.all(np.isfinite(qt)) and np.all(np.isfinite(vt)) and np.all(np.isfinite(at))):
-            raise CellctlError(f"setpoint target is not finite: q {qt}, v {vt}, a {at}")
+            raise SetpointError(f"setpoint target is not finite: q {qt}, v {vt}, a {at}")
         # Target derivatives are previews (a sensor-driven target is noisy): held to the limits,
         # and the setpoint says so.
         limited = bool(np.any(np.abs(vt) > self._v_max) or np.any(np.abs(at) > self._a_max))
@@ -205,9 +211,9 @@ class SetpointStream:
         try:
             result = self._otg.update(inp, self._out)
         except RuckigError as exc:  # ruckig raises on input it validates (a target past a limit)
-            raise CellctlError(f"ruckig refused the setpoint update: {exc}".strip()) from exc
+            raise SetpointError(f"ruckig refused the setpoint update: {exc}".strip()) from exc
         if result not in (ruckig.Result.Working, ruckig.Result.Finished):
-            raise CellctlError(
+            raise SetpointError(
                 f"ruckig refused the setpoint update: {result} (target {inp.target_position})"
             )
         out = self._out

@@ -51,7 +51,7 @@ def check_bindable(host: str, port: int) -> None:
     of range kills its server thread. The command waited forever in the last two cases."""
     where = f"viewer: cannot serve on {host}:{port}"
     if not 0 <= port <= 65535:
-        raise ConfigError(f"{where}: a port is 1 to 65535")
+        raise ConfigError(f"{where}: a port is 1 to 65535 (or 0: any free one)")
     try:
         addresses = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
     except (OSError, UnicodeError) as error:
