@@ -232,6 +232,33 @@ def test_a_long_lps_latency_runs() -> None:
     assert r["stopped"] is not None  # the late sensor leaves the path, and the guard says so
 
 
+JACOBIAN_FIGURES = (
+    "jacobian_error_max_after_1s",
+    "jacobian_error_median_after_1s",
+    "jacobian_prior_error_max_after_1s",
+    "jacobian_prior_error_median_after_1s",
+)
+
+
+def test_a_long_exploration_gives_finite_prior_figures() -> None:
+    """A 1.5 s exploration fits the prior at its fade-out, 1.4 s: the prior's figures after 1 s
+    had been NaN (the max and median of samples without it)."""
+    tables = load_cell_tables(CELL)
+    tables["cell"]["duration_s"] = 0.8  # the task runs to 2.3 s
+    tables["exploration"] = {"duration_s": 1.5}
+    r = run_lps_drawing(tables, base_dir=CELL.parent, source=str(CELL))
+    assert all(math.isfinite(r[key]) for key in JACOBIAN_FIGURES), r
+
+
+def test_a_task_that_ends_with_its_exploration_is_refused() -> None:
+    """A 3 s exploration on a task that ends at 2.3 s leaves no sample to judge the prior by."""
+    tables = load_cell_tables(CELL)
+    tables["cell"]["duration_s"] = 0.8
+    tables["exploration"] = {"duration_s": 3.0}
+    with pytest.raises(ConfigError, match=r"the task ends at 2.3 s .* before 3.02 s: .*"):
+        run_lps_drawing(tables, base_dir=CELL.parent, source=str(CELL))
+
+
 def test_the_study_key_is_accepted() -> None:
     """`cellctl run` dispatches on [cell] study; the schema takes it and nothing else changes."""
     tables = load_cell_tables(CELL)

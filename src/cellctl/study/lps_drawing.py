@@ -28,7 +28,10 @@ miscalibration shows),
 relative Frobenius error against the truth arm's R_SB·J_true(q) at every LPS sample, for the
 estimate in use (`jacobian_error_*`) and for the model prior alone, R̂_SB·J_model(q) with the
 rotation learnt in the exploration (`jacobian_prior_error_*`): what the motion data add is the
-difference between the two, and on the committed cell it is nothing.
+difference between the two, and on the committed cell it is nothing. The `*_after_1s` figures
+are over the LPS samples stamped from 1 s on; the prior's, over those of them that have the
+prior, which is fitted at the exploration's fade-out (duration_s − ramp_s). A task that ends
+too soon after 1 s or after the exploration to leave such samples is refused before it runs.
 """
 
 from __future__ import annotations
@@ -382,6 +385,23 @@ def run_sensor_based(
     return SensorRun(result, guard.trip)
 
 
+def _check_drawing_time(setup: LpsDrawingSetup, end: float) -> None:
+    """The Jacobian's figures are over the LPS samples after 1 s, the prior's over those after
+    its fit at the exploration's fade-out: the task [s] must end late enough for both to have
+    some. The last samples reach the controller up to both sensors' latencies late, and an LPS
+    period or two after the instant they measure."""
+    ws, ex = setup.world, setup.exploration
+    lag = ws.tip_lps.latency_s + ws.force.latency_s + 3.0 / ws.tip_lps.rate_hz
+    need = max(1.0, ex.duration_s) + lag
+    if end < need:
+        raise ConfigError(
+            f"the task ends at {end:g} s ([cell] start_s + duration_s), before {need:.3g} s: "
+            f"the Jacobian's figures need LPS samples after 1 s and after the "
+            f"{ex.duration_s:g} s [exploration] (its last reach the controller {lag:.3g} s "
+            "late); lengthen [cell] duration_s or shorten [exploration] duration_s"
+        )
+
+
 def run_setup(setup: LpsDrawingSetup, progress: Progress | None = None) -> dict[str, Any]:
     """Both runs on one setup; the report's figures and the traces for plotting."""
     arm = load_arm(setup.robot)
@@ -389,6 +409,7 @@ def run_setup(setup: LpsDrawingSetup, progress: Progress | None = None) -> dict[
     duration = path.duration if setup.duration_s is None else min(setup.duration_s, path.duration)
     depth = setup.servo.force_setpoint / setup.servo.stiffness_estimate
     task = _Task(path, setup.start_s, depth, setup.start_s + duration)
+    _check_drawing_time(setup, task.end)
     started = time.perf_counter()
     model = run_model_based(arm, setup, task, progress)
     sensor, stop = run_sensor_based(arm, setup, task, progress)
@@ -396,9 +417,12 @@ def run_setup(setup: LpsDrawingSetup, progress: Progress | None = None) -> dict[
     f_star = setup.servo.force_setpoint
     fm = _figures(model, f_star, setup.settle_s)
     fs = _figures(sensor, f_star, setup.settle_s)
-    jt, je = sensor["jacobian_t"], sensor["jacobian_error"]
+    jt, je, prior = sensor["jacobian_t"], sensor["jacobian_error"], sensor["jacobian_prior_error"]
     after = je[jt >= 1.0]
-    prior_after = sensor["jacobian_prior_error"][jt >= 1.0]
+    # The prior exists from its fit at the exploration's fade-out (duration_s − ramp_s, 0.9 s in
+    # the committed cell): its figures are over the samples after 1 s that have it, which a
+    # longer exploration makes fewer (a 1.5 s one had made them NaN).
+    prior_after = prior[(jt >= 1.0) & np.isfinite(prior)]
     report: dict[str, Any] = {
         "model_based_rms_mm": fm["rms_mm"],
         "model_based_max_mm": fm["max_mm"],
@@ -413,12 +437,11 @@ def run_setup(setup: LpsDrawingSetup, progress: Progress | None = None) -> dict[
         "force_setpoint_n": f_star,
         "estimator": setup.estimator.kind,
         "jacobian_error_at_1s": float(np.interp(1.0, jt, je)),
-        "jacobian_error_max_after_1s": float(after.max()) if after.size else math.nan,
-        "jacobian_error_median_after_1s": float(np.median(after)) if after.size else math.nan,
-        "jacobian_prior_error_max_after_1s": float(prior_after.max()) if after.size else math.nan,
-        "jacobian_prior_error_median_after_1s": (
-            float(np.median(prior_after)) if after.size else math.nan
-        ),
+        # _check_drawing_time leaves samples after 1 s, and after the prior's fit, in every run.
+        "jacobian_error_max_after_1s": float(after.max()),
+        "jacobian_error_median_after_1s": float(np.median(after)),
+        "jacobian_prior_error_max_after_1s": float(prior_after.max()),
+        "jacobian_prior_error_median_after_1s": float(np.median(prior_after)),
         "stopped": None if stop is None else {"t_s": stop.t, "reason": stop.reason},
         "simulated_s": float(task.end),
         "wall_s": wall,
@@ -428,7 +451,7 @@ def run_setup(setup: LpsDrawingSetup, progress: Progress | None = None) -> dict[
             f"sensor_based_contact_fraction >= {MIN_CONTACT_SHARE}": (
                 fs["contact_fraction"] >= MIN_CONTACT_SHARE
             ),
-            "jacobian_error_max_after_1s <= 0.05": bool(after.size and after.max() <= 0.05),
+            "jacobian_error_max_after_1s <= 0.05": bool(after.max() <= 0.05),
             "force_rms_n <= 0.2": fs["force_rms_n"] <= 0.2,
             "no guard stop": stop is None,
         },
