@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 from typing import Any
 
@@ -11,7 +12,14 @@ import numpy as np
 import pytest
 
 from cellctl.errors import ConfigError
-from cellctl.study.lps_drawing import MIN_CONTACT_SHARE, LpsDrawingSetup, _figures, run_setup
+from cellctl.study.lps_drawing import (
+    ESTIMATORS,
+    MIN_CONTACT_SHARE,
+    EstimatorSpec,
+    LpsDrawingSetup,
+    _figures,
+    run_setup,
+)
 from cellctl.study.lps_drawing_config import parse_lps_drawing
 from cellctl.study.lps_drawing_run import CELLS_DIR, load_cell_tables, run_lps_drawing
 from cellctl.study.lps_drawing_truth import Miscalibration
@@ -159,6 +167,22 @@ def test_the_cell_file_parses_to_its_documented_values() -> None:
     defaults = parse_lps_drawing({})
     assert defaults.estimator == LpsDrawingSetup().estimator
     np.testing.assert_allclose(defaults.world.X_BS, LpsDrawingSetup().world.X_BS)
+
+
+def test_the_cell_file_says_which_estimators_read_window() -> None:
+    """The comment on [estimator] window names every kind whose estimator is built on it (it had
+    said "windowed+model only": plain windowed reads it, and model+correction until the
+    exploration has fitted its model)."""
+    readers = {
+        kind
+        for kind in ESTIMATORS
+        if getattr(EstimatorSpec(kind=kind, window=7).build(np.zeros((3, 5))), "window", 0) == 7
+    }
+    line = next(
+        line for line in CELL.read_text(encoding="utf-8").splitlines() if line.startswith("window")
+    )
+    named = set(re.findall(r"[a-z+]+", line.partition("#")[2]))
+    assert readers <= named and "only" not in named, line
 
 
 @pytest.mark.parametrize(
