@@ -238,6 +238,8 @@ def test_bad_cell_tables_are_named(tables: dict[str, Any], match: str) -> None:
         ({"servo": {"dither_hz": [-3.0, 1e6]}}, r"\[servo\] dither_hz: every entry must be within"),
         ({"robot": {"bandwidth_hz": 0.0}}, r"\[robot\] bandwidth_hz: must be within \[0.5, 100\]"),
         ({"servo": {"max_correction_speed": 0.0}}, r"\[servo\] max_correction_speed: must be > 0"),
+        ({"servo": {"stiffness_estimate": 0.0}}, r"\[servo\] stiffness_estimate: must be > 0"),
+        ({"guard": {"max_innovation_mm": -1.0}}, r"\[guard\] max_innovation_mm: must be > 0"),
     ],
 )
 def test_out_of_range_values_name_the_file_table_and_key(

@@ -338,6 +338,8 @@ def _parse(
     )
 
 
+# > 0: a drawing presses the pen (f*), the press depth f*/k̂ divides by k̂, and a zero speed
+# bound would leave the servo nothing to correct with.
 _POSITIVE_SERVO_KEYS = ("stiffness_estimate", "force_setpoint", "max_correction_speed")
 
 
@@ -352,11 +354,7 @@ MAX_PRESS_DEPTH = 0.01  # [m] f*/k̂: how far below the paper the model-based ru
 
 
 def _check_press(table: _Table, spec: HybridServoSpec) -> None:
-    """A drawing presses the pen: f* > 0, and the model run's depth f*/k̂ a few millimetres."""
-    if not spec.force_setpoint > 0.0:
-        raise table.fail("force_setpoint", f"must be > 0 N to draw, got {spec.force_setpoint:g}")
-    if not spec.stiffness_estimate > 0.0:
-        raise table.fail("stiffness_estimate", f"must be > 0 N/m, got {spec.stiffness_estimate:g}")
+    """The model run's press depth f*/k̂ (both > 0, from `_servo_number`): a few millimetres."""
     depth = spec.force_setpoint / spec.stiffness_estimate
     if depth > MAX_PRESS_DEPTH:
         raise table.fail(
@@ -364,8 +362,6 @@ def _check_press(table: _Table, spec: HybridServoSpec) -> None:
             f"{spec.force_setpoint:g} N over stiffness_estimate {spec.stiffness_estimate:g} N/m "
             f"presses {1e3 * depth:.0f} mm into the paper; at most {1e3 * MAX_PRESS_DEPTH:g} mm",
         )
-    if not spec.max_correction_speed > 0.0:
-        raise table.fail("max_correction_speed", "must be > 0 m/s: the servo could not correct")
 
 
 def _check_exploration(
@@ -399,11 +395,10 @@ _GUARD_KEYS = (  # (GuardSpec field, file key, file unit → SI)
 
 def _guard(table: _Table, default: GuardSpec, force_setpoint: float) -> GuardSpec:
     table.only([key for _, key, _ in _GUARD_KEYS])
-    values = {}
-    for name, key, scale in _GUARD_KEYS:
-        values[name] = table.number(key, getattr(default, name), scale)
-        if not values[name] > 0.0:
-            raise table.fail(key, f"must be > 0, got {values[name] / scale:g}")
+    values = {
+        name: table.number(key, getattr(default, name), scale, above=0.0)
+        for name, key, scale in _GUARD_KEYS
+    }
     if values["max_force"] <= force_setpoint:
         raise table.fail(
             "max_force_n",
