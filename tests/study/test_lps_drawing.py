@@ -107,6 +107,25 @@ def test_the_ink_is_where_the_pen_touches_the_paper() -> None:
     assert f["contact_fraction"] == 0.0 and math.isnan(f["rms_mm"])
 
 
+def test_the_contact_share_is_of_the_pen_down_samples_after_the_settle() -> None:
+    """As the docs define it: of the pen-down samples after settle_s (those the force figures
+    count), the share with the pen on the paper. Contact while the pen is meant to be up, and
+    the settle's samples, count for nothing."""
+    n = 100
+    down = np.arange(n) >= 20  # pen up for the first 20 samples (in contact all the same)
+    force = np.where((np.arange(n) < 20) | (np.arange(n) >= 40), 1.0, 0.0)  # off in 20..39
+    trace = {
+        "t": np.arange(n) * 1e-3,
+        "tip_P": np.zeros((n, 3)),
+        "path_P": np.zeros((n, 3)),
+        "pen_down": down,
+        "force": force,
+    }
+    assert _figures(trace, 1.0, 0.0)["contact_fraction"] == pytest.approx(60 / 80)
+    # A settle of 10 ms from the first pen-down sample (20 ms) drops samples 20..29.
+    assert _figures(trace, 1.0, 0.0095)["contact_fraction"] == pytest.approx(60 / 70)
+
+
 def test_a_pen_that_barely_touches_fails_the_targets() -> None:
     """A force sensor reading 5 N too high: the servo holds the pen off the paper."""
     tables = load_cell_tables(CELL)

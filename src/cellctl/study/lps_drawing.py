@@ -20,8 +20,9 @@ estimated Jacobian — in one process on a virtual clock, deterministic for its 
 Figures, over the pen-down part of the task after `settle_s` from the first touch-down:
 `*_rms_mm` is the pen tip's in-plane distance from the path in the true palette frame over the
 pen-down samples where the pen touches the paper (the ink; a pen held off the paper counts
-for nothing), `*_contact_fraction` the share of the pen-down samples in contact (a target:
-at least `MIN_CONTACT_SHARE`), `model_based_rms_3d_mm` the model run's distance from the
+for nothing), `*_contact_fraction` the share of the pen-down samples (after `settle_s`, the
+samples the force figures count) in which the true contact force is > 0 (a target: at least
+`MIN_CONTACT_SHARE`), `model_based_rms_3d_mm` the model run's distance from the
 point it commands (the path pressed f*/k̂ into the paper; height included, where most of the
 miscalibration shows),
 `force_rms_n` the true contact force's RMS deviation from the setpoint, and the Jacobian's
@@ -175,10 +176,11 @@ def _figures(trace: dict[str, Series], setpoint: float, settle: float) -> dict[s
     """The ink and force figures over the pen-down time after `settle`.
 
     The ink is where the pen touches the paper: the in-plane error counts only the pen-down
-    samples in contact (a pen held above the paper draws nothing, however close to the path),
-    and `contact_fraction` says what share of the pen-down time that is. The force figures
-    count every pen-down sample: a lifted pen is `setpoint` off. With no contact at all the
-    ink figures are NaN (no ink to measure), and the targets fail.
+    samples in contact (true force > 0; a pen held above the paper draws nothing, however close
+    to the path). `contact_fraction` is the share of the pen-down samples after `settle` that
+    are in contact, the same samples the force figures count: every one, as a lifted pen is
+    `setpoint` off. With no contact at all the ink figures are NaN (no ink to measure), and the
+    targets fail.
     """
     down = trace["pen_down"]
     if not down.any():
@@ -200,7 +202,7 @@ def _figures(trace: dict[str, Series], setpoint: float, settle: float) -> dict[s
         "max_mm": float(e.max()) if e.size else math.nan,
         "force_rms_n": float(np.sqrt(np.mean((f - setpoint) ** 2))),
         "force_max_n": float(np.abs(f - setpoint).max()),
-        "contact_fraction": float(np.count_nonzero(inked) / np.count_nonzero(keep)),
+        "contact_fraction": float(np.mean(f > 0.0)),  # of `keep`: inked / kept
     }
 
 
