@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from cellctl.cell.config import load_cell
+from cellctl.devices.pendulum import PendulumDeviceConfig
 from cellctl.errors import ConfigError
 
 
@@ -20,8 +21,10 @@ from cellctl.errors import ConfigError
             "[pendulum]\ntip_mass_changes = [0.0, -0.3]\n",
             r"\[pendulum\]\.tip_mass_changes: -0\.3 kg leaves a tip mass of -0\.049 kg",
         ),
-        ("[pendulum]\nswing_ups = []\n", r"\[pendulum\]\.swing_ups: is empty"),
-        ("[pendulum]\nstabilisers = []\n", r"\[pendulum\]\.stabilisers: is empty"),
+        (
+            "[pendulum]\nswing_ups = []\nstabilisers = []\n",
+            r"\[pendulum\]: campaign: swing_ups and stabilisers are both empty: nothing to run",
+        ),
         ("[pendulum]\ntip_mass_changes = []\n", r"\[pendulum\]\.tip_mass_changes: is empty"),
         (
             "[pendulum]\ntip_mass_changes = [0.0, 0.0004]\n",
@@ -56,3 +59,16 @@ def test_a_rig_value_the_device_cannot_run_is_refused_at_load(
     with pytest.raises(ConfigError, match=message) as refused:
         load_cell(path)
     assert str(path) in str(refused.value)
+
+
+@pytest.mark.parametrize("empty", ["swing_ups", "stabilisers"])
+def test_one_empty_pendulum_method_list_loads_as_the_campaign_allows(
+    tmp_path: Path, empty: str
+) -> None:
+    """The cell file is held to CampaignSpec's rule (one list may be empty, not both); it had
+    refused either alone, so the summary's None for an untested target was unreachable."""
+    path = tmp_path / "rig.toml"
+    path.write_text(f"[pendulum]\n{empty} = []\n")
+    table = load_cell(path).rigs["pendulum"]
+    spec = PendulumDeviceConfig.from_mapping(table, "[pendulum]").campaign_spec()
+    assert getattr(spec, empty) == ()

@@ -92,7 +92,7 @@ def test_a_campaign_halted_during_the_hold_does_not_pass_the_hold_target() -> No
 
 
 def test_a_target_no_trial_tests_is_none_and_not_met() -> None:
-    """A spec of swing-ups only (the cell file refuses it; code may build one) tests no hold."""
+    """A spec of swing-ups only (a cell file may give one, as code may) tests no hold."""
     spec = CampaignSpec(swing_ups=("pendulum_energy",), stabilisers=(), tip_mass_changes=(0.0,))
     summary = run_campaign(spec)
     targets = summary["cases"]["nominal"]["targets"]

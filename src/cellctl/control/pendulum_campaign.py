@@ -93,6 +93,9 @@ class CampaignSpec:
         self._refuse_repeats()
         if not self.tip_mass_changes:
             raise ConfigError("campaign: tip_mass_changes is empty; give at least one case [kg]")
+        # One method list may be empty (a campaign of swing-ups or of stabilisers only: the
+        # target it leaves untested is None in the summary, so targets_met is false); the cell
+        # file's [pendulum] table is held to this same rule.
         if not (self.swing_ups or self.stabilisers):
             raise ConfigError("campaign: swing_ups and stabilisers are both empty: nothing to run")
 

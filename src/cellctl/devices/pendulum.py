@@ -79,9 +79,12 @@ class PendulumDeviceConfig:
                 v = values[name]
                 if isinstance(v, str) or not isinstance(v, list | tuple):
                     raise ConfigError(f"{where}.{name}: {v!r} is not a list")
-                if not v:  # the campaign would test nothing there, and its targets with it
-                    raise ConfigError(f"{where}.{name}: is empty; give at least one")
                 values[name] = tuple(v)
+        # Whether a method list may be empty is CampaignSpec's rule (one may, not both), met
+        # through campaign_spec() below. An empty tip_mass_changes is refused here: with a
+        # driver the campaign is given the nominal case whatever the list says, and would not.
+        if "tip_mass_changes" in values and not values["tip_mass_changes"]:
+            raise ConfigError(f"{where}.tip_mass_changes: is empty; give at least one")
         if "disturbance" in values:
             values["disturbance"] = CartPoleDisturbance.from_mapping(
                 values["disturbance"], f"{where}.disturbance"
