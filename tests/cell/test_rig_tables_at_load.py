@@ -39,15 +39,28 @@ from cellctl.errors import ConfigError
         # with the planner's message alone and no key.
         (
             "[juggler]\nthrow = 'forward'\nflight_time = 100.0\n",
-            r"\[juggler\]\.flight_time = 100 s: forward throw: the ball never comes back down",
+            r"\[juggler\]\.flight_time = 100 s \(planner = 'ruckig'\): forward throw: the ball "
+            r"never comes back down to the cradle$",
         ),
         (
             "[juggler]\nthrow = 'forward'\nflight_time = 0.01\n",
-            r"\[juggler\]\.flight_time = 0\.01 s: .*flight is too short",
+            r"\[juggler\]\.flight_time = 0\.01 s \(planner = 'ruckig'\): .*flight is too short",
         ),
         (
             "[juggler]\nheight = 0.001\n",
-            r"\[juggler\]\.height = 0\.001 m: throw refused before motion: tilt reaches",
+            r"\[juggler\]\.height = 0\.001 m \(planner = 'ruckig'\): throw refused before "
+            r"motion: tilt reaches",
+        ),
+        # The planner's limits decide too: each of these the other planner throws.
+        (
+            "[juggler]\nthrow = 'forward'\nflight_time = 0.95\n",
+            r"\[juggler\]\.flight_time = 0\.95 s \(planner = 'ruckig'\): .*; "
+            r"planner = 'piecewise' would throw it$",
+        ),
+        (
+            "[juggler]\nheight = 0.04\nplanner = 'piecewise'\n",
+            r"\[juggler\]\.height = 0\.04 m \(planner = 'piecewise'\): .*; "
+            r"planner = 'ruckig' would throw it$",
         ),
     ],
 )

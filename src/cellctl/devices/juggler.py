@@ -27,7 +27,7 @@ import math
 import threading
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -100,13 +100,7 @@ class JugglerDeviceConfig:
             value = getattr(config, field)
             if not (math.isfinite(value) and value > 0.0):
                 raise ConfigError(f"{where}.{field}: must be > 0, got {value}")
-        try:  # here, so a throw that must not be tried is refused with the key that sets it
-            check_throw(config.campaign())
-        except InfeasibleThrowError as error:
-            field, unit = ("height", "m") if config.throw == "vertical" else ("flight_time", "s")
-            raise ConfigError(
-                f"{where}.{field} = {getattr(config, field):g} {unit}: {error}"
-            ) from None
+        _check_throw_at_load(config, where)
         return config
 
     def campaign(self) -> CampaignConfig:
@@ -120,6 +114,36 @@ class JugglerDeviceConfig:
             planner=self.planner,
             ball_sensor=self.ball_sensor,
         )
+
+
+def _feasible(campaign: CampaignConfig) -> bool:
+    try:
+        check_throw(campaign)
+    except InfeasibleThrowError:
+        return False
+    return True
+
+
+def _check_throw_at_load(config: JugglerDeviceConfig, where: str) -> None:
+    """Refuse a throw that must not be tried, naming the keys that set it: the throw's own
+    (`height` or `flight_time`) and the planner, whose limits decide it as well; and, when
+    another planner would pass it, that one (ruckig refuses a 0.95 s forward flight that the
+    piecewise planner throws, and the piecewise a 0.04 m toss that ruckig throws)."""
+    campaign = config.campaign()
+    try:
+        check_throw(campaign)
+    except InfeasibleThrowError as error:
+        field, unit = ("height", "m") if config.throw == "vertical" else ("flight_time", "s")
+        passing = [
+            other
+            for other in PLANNERS
+            if other != config.planner and _feasible(replace(campaign, planner=other))
+        ]
+        instead = "".join(f"; planner = {other!r} would throw it" for other in passing)
+        raise ConfigError(
+            f"{where}.{field} = {getattr(config, field):g} {unit} "
+            f"(planner = {config.planner!r}): {error}{instead}"
+        ) from None
 
 
 class JugglerDevice:
