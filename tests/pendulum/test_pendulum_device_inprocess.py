@@ -17,6 +17,7 @@ from cellctl.devices.pendulum import BUSY_SHARE, PendulumDevice, PendulumDeviceC
 
 SHORT = {"swing_ups": ["sign_based"], "stabilisers": ["lqg"], "hold_s": 12.0}
 TICK = 0.001  # [s] the fake wall clock moves on by this at every reading
+ENGAGE_UPDATES = 200  # each steps the sim for 70 % of a 20 ms period: 2.8 s of wall at most
 
 
 @dataclass
@@ -74,10 +75,17 @@ def test_a_stopped_campaign_leaves_its_last_state_with_the_control_off() -> None
     """The viewer shows the last rig_state: after a stop it must say the control is off, not
     the stabiliser that was running."""
     device, states, outcomes = device_on_lists({**SHORT, "time_scale": 0.0})
+
+    def engaged() -> bool:
+        return bool(states.messages) and value(states.messages[-1], "controller_index") != 0.0
+
     now = 0.0
-    while not states.messages or value(states.messages[-1], "controller_index") == 0.0:
+    for _ in range(ENGAGE_UPDATES):  # the first update engages it on an idle machine
+        if engaged():
+            break
         now += device.period
         device.update(now)
+    assert engaged(), f"the controller was still off after {ENGAGE_UPDATES} updates"
     device._on_estop(EStop(stamp=now, reason="pressed in a test"))
     device.update(now + device.period)
     last = states.messages[-1]
