@@ -49,9 +49,10 @@ SIGNIFICANT = 0.10  # [-] relative change that makes a re-fitted parameter "corr
 EXPLAINED_GAP = 0.25  # [-] "explains the data" needs a gap below this with nothing named;
 # correct models of the synthetic cases score 0.002–0.022, EMPS's corrected model 0.065
 ANGLES = {"q0"}  # parameters that are angles: gravity's equilibrium
-ANGLE_SCALE = 1.0  # [rad] an angle's change is judged against this, not against the kind's
-# largest parameter (mgl, in N·m): a shift Δq0 changes mgl·sin(q − q0) by up to mgl·|Δq0|, so
-# 0.1 rad is the 10 % SIGNIFICANT of the term
+ANGLE_SCALE = 1.0  # [rad] an angle's change, wrapped to (−π, π], is judged against this, not
+# against the kind's largest parameter (mgl, in N·m): a shift Δq0 changes mgl·sin(q − q0) by up
+# to mgl·|Δq0|, so 0.1 rad is the 10 % SIGNIFICANT of the term, whatever q0 is
+SMALL_SHARE = 0.05  # [-] a parameter near 0 is judged against this share of its kind's largest
 MIN_FIT_SAMPLES = 100  # moving samples the fit blocks must hold: a dozen parameters are fitted
 MAX_MOVES = 4
 POLISHED = 3  # moves polished per round, best fast gaps first
@@ -339,6 +340,30 @@ def _relative_change(new: float, old: float, scale: float) -> float:
     return abs(new - old) / max(abs(old), scale, 1e-300)
 
 
+def _wrapped(angle: float) -> float:
+    """`angle` [rad] wrapped to (−π, π]."""
+    return math.pi - (math.pi - angle) % (2.0 * math.pi)
+
+
+def _changed_significantly(new: dict[str, float], old: dict[str, float]) -> bool:
+    """Whether any of an effect's parameters moved by more than SIGNIFICANT.
+
+    An angle's change is the physical one, wrapped (a fitted q0 lies in (−π, π], so 3.10 and
+    −3.10 rad are 0.08 rad apart, not 6.2), against ANGLE_SCALE. Any other parameter's is
+    relative, with a floor of SMALL_SHARE of the kind's largest non-angle parameter for those
+    near 0; an angle is in other units and stays out of that scale.
+    """
+    scale = max((abs(x) for k, x in old.items() if k not in ANGLES), default=0.0)
+    for k, before in old.items():
+        if k in ANGLES:
+            change = abs(_wrapped(new[k] - before)) / ANGLE_SCALE
+        else:
+            change = _relative_change(new[k], before, SMALL_SHARE * scale)
+        if change > SIGNIFICANT:
+            return True
+    return False
+
+
 def _name_changes(
     given: AxisModel, final: AxisModel
 ) -> tuple[AxisModel, list[dict[str, Any]], list[str]]:
@@ -359,11 +384,8 @@ def _name_changes(
             named.append({"kind": e.kind, "params": e.params()})
             effects.append(e)
             continue
-        p_new, p_old = e.params(), before.params()
-        scale = max(abs(x) for x in p_old.values()) if p_old else 0.0
-        floors = {k: ANGLE_SCALE if k in ANGLES else 0.05 * scale for k in p_old}
-        if any(_relative_change(p_new[k], p_old[k], floors[k]) > SIGNIFICANT for k in p_old):
-            named.append({"kind": e.kind, "params": p_new})
+        if _changed_significantly(e.params(), before.params()):
+            named.append({"kind": e.kind, "params": e.params()})
             effects.append(e)
         else:
             effects.append(before)
