@@ -4,16 +4,19 @@ and, for the pendulum, every target met after an e-stop during the hold."""
 
 from __future__ import annotations
 
+import json
+import threading
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import pytest
 from tests.ports import free_port_block
 
 from cellctl.bus.keys import key
-from cellctl.bus.messages import EStop
+from cellctl.bus.messages import Command, EStop, RigEvent
 from cellctl.cell.config import load_cell
-from cellctl.cell.daemon import PhaseControl
+from cellctl.cell.daemon import PhaseControl, _RobotWatch, _supervise
 from cellctl.cell.run import RunOptions, run_cell
 from cellctl.devices.streams import ESTOP
 
@@ -76,3 +79,50 @@ def test_a_rig_stopped_by_the_daemon_says_why(tmp_path: Path) -> None:
     section = report["pendulum"]
     assert section["stopped"] == "stop command from daemon: duration 1 s reached"
     assert section["stopped_early"] is True and section["targets_met"] is False
+
+
+class _Commands:
+    """The daemon's command publisher, kept in a list."""
+
+    def __init__(self) -> None:
+        self.sent: list[Command] = []
+
+    def put(self, command: Command) -> None:
+        self.sent.append(command)
+
+
+def test_a_ctrl_c_while_a_rigs_summary_is_on_its_way_is_seen(tmp_path: Path) -> None:
+    """The rig's process has exited 0 and its summary has not arrived when Ctrl-C comes. The
+    supervise loop had waited inline (up to a second) for the summary, then, finding none,
+    counted the rig's trials done and ended the run "task done" without looking at Ctrl-C.
+    It now goes on looking: the stop is sent, the summary that answers it arrives, and the run
+    ends interrupted."""
+    path = tmp_path / "pendulum.toml"
+    path.write_text(PENDULUM)
+    cell = load_cell(path)
+    exited = SimpleNamespace(process=SimpleNamespace(poll=lambda: 0), alive=lambda: False)
+    watch = _RobotWatch()
+    control = PhaseControl(None, cell.name, {"pendulum": exited}, watch)  # type: ignore[arg-type]
+    commands = _Commands()
+    interrupted = threading.Event()
+    interrupted.set()
+
+    def summary_answers_the_stop(control: PhaseControl) -> None:
+        if commands.sent and "pendulum" not in watch.stopped:
+            stopped = f"stop command from {commands.sent[0].source}"
+            watch.on_outcome(
+                f"cellctl/{cell.name}/pendulum/outcome",
+                RigEvent(stamp=1.0, event="summary", detail=json.dumps({"stopped": stopped})),
+            )
+
+    ended_by = _supervise(
+        cell,
+        control,
+        commands=commands,
+        duration=None,
+        progress=False,
+        interrupted=interrupted,
+        faults=summary_answers_the_stop,
+    )
+    assert ended_by == "interrupted (Ctrl-C)"
+    assert [c.action for c in commands.sent] == ["stop"]

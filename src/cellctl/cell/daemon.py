@@ -275,11 +275,37 @@ def _wait_up(kind: str, process: DeviceProcess, devices: DeviceWatcher) -> None:
         )
 
 
-def _rig_stop(watch: _RobotWatch, name: str) -> str:
-    """Why the rig `name`, which has exited 0, says it stopped ("" if it ran every trial). Its
-    summary is sent before it exits; a moment is allowed for it to arrive."""
-    _wait(lambda: name in watch.stopped, SUMMARY_WAIT)
-    return watch.stopped.get(name, "")
+class _RigExits:
+    """Which rigs are still to finish, looked at once per supervise loop and never waited on.
+
+    A rig finishes when its process has exited 0 and its summary (sent before the exit) has
+    arrived, or SUMMARY_WAIT after the exit without one. Until then it counts as running: the
+    loop goes on seeing Ctrl-C, the duration and the other devices, where waiting for the
+    summary inline had held it for up to SUMMARY_WAIT."""
+
+    def __init__(self, cell: CellFile, processes: dict[str, DeviceProcess], watch: _RobotWatch):
+        self.running = set(cell.rigs)  # rigs not yet finished (the exited-0 awaiting summaries)
+        self._names = {rig: str(table.get("name", rig)) for rig, table in cell.rigs.items()}
+        self._processes, self._watch = processes, watch
+        self._exited_at: dict[str, float] = {}  # [s] cell clock, rig: when it exited 0
+
+    def poll(self, now: float) -> tuple[str | None, dict[str, str]]:
+        """(why the phase must end: a rig process that failed, or None; the rigs that finished
+        now, each with why its summary says it stopped, "" when it ran every trial)."""
+        finished: dict[str, str] = {}
+        for rig in sorted(self.running):
+            if rig not in self._exited_at:
+                code = self._processes[rig].process.poll()
+                if code is None:
+                    continue
+                if code != 0:
+                    return f"{rig} process exited ({code})", finished
+                self._exited_at[rig] = now  # it left in a safe state: trials done, or stopped
+            name = self._names[rig]
+            if name in self._watch.stopped or now - self._exited_at[rig] >= SUMMARY_WAIT:
+                self.running.discard(rig)
+                finished[rig] = self._watch.stopped.get(name, "")
+        return None, finished
 
 
 def _supervise(
@@ -297,7 +323,8 @@ def _supervise(
     done), or something ends it early; then return why it ended."""
     processes, watch = control.processes, control.watch
     has_arm = cell.arm is not None
-    rigs = set(cell.rigs)
+    exits = _RigExits(cell, processes, watch)
+    rigs = exits.running
     started = clock.now()
     unit = "s drawn" if has_arm else "trials"
     bar = tqdm(total=None, desc=f"{cell.name}", unit=unit, disable=not progress, leave=False)
@@ -317,15 +344,12 @@ def _supervise(
             if progress:
                 bar.n = round(watch.pen_down_seconds, 1) if has_arm else sum(watch.trials.values())
                 bar.set_postfix_str(mode if has_arm else ", ".join(sorted(rigs)), refresh=True)
-            for rig in sorted(rigs):
-                code = processes[rig].process.poll()
-                if code == 0:
-                    rigs.discard(rig)  # it left in a safe state: its trials done, or stopped
-                    reason = _rig_stop(watch, cell.rigs[rig].get("name", rig))
-                    if reason and asked_stop is None and rig_stopped is None:
-                        rig_stopped = f"{rig} stopped: {reason}"
-                elif code is not None:
-                    return f"{rig} process exited ({code})"
+            failed, finished = exits.poll(now)
+            if failed is not None:
+                return failed
+            for rig, reason in finished.items():
+                if reason and asked_stop is None and rig_stopped is None:
+                    rig_stopped = f"{rig} stopped: {reason}"
             robot_at_rest = not has_arm or mode in ("done", "holding")
             if has_arm and mode == "holding":
                 reason = watch.mode.reason if watch.mode else ""
