@@ -70,14 +70,20 @@ def test_an_estopped_rig_ends_the_run_stopped_not_task_done(tmp_path: Path, rig:
 
 def test_a_rig_stopped_by_the_daemon_says_why(tmp_path: Path) -> None:
     """The daemon's stop (here --duration; Ctrl-C alike) reached the rig as "stop command from
-    daemon", without the reason; its summary now carries it, and nothing is claimed met."""
+    daemon", without the reason; its summary now carries it, and nothing is claimed met.
+
+    The rig runs at the wall clock's pace (time_scale 1), so at the stop its campaign is a few
+    seconds into the first swing-up on any machine, however fast or loaded (a rig-only run
+    otherwise goes as fast as the CPU allows, and a fast one could finish the campaign before
+    the stop); and the stop comes 3 s after the devices are up, leaving a loaded machine time
+    to have the rig listening for it."""
     path = tmp_path / "pendulum.toml"
-    path.write_text(PENDULUM)
+    path.write_text(PENDULUM.replace("[pendulum]\n", "[pendulum]\ntime_scale = 1.0\n"))
     cell = load_cell(path).with_port(free_port_block())
-    report = run_cell(cell, RunOptions(run_dir=tmp_path, progress=False, duration=1.0))
-    assert report["ended_by"] == "duration 1 s reached", report
+    report = run_cell(cell, RunOptions(run_dir=tmp_path, progress=False, duration=3.0))
+    assert report["ended_by"] == "duration 3 s reached", report
     section = report["pendulum"]
-    assert section["stopped"] == "stop command from daemon: duration 1 s reached"
+    assert section["stopped"] == "stop command from daemon: duration 3 s reached"
     assert section["stopped_early"] is True and section["targets_met"] is False
 
 
