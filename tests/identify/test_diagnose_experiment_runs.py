@@ -19,6 +19,7 @@ from cellctl.effects import AxisModel, Coulomb, CoulombAsymmetric, Delay, Gravit
 from cellctl.errors import ConfigError
 from cellctl.identify.diagnose import Diagnosis, diagnose
 from cellctl.identify.experiments import SimulatedAxis, free_decay, pd_gains
+from cellctl.identify.runaway import refuse_runaway
 from cellctl.identify.runs import Run
 
 DT = 1e-3  # [s]
@@ -112,3 +113,34 @@ def test_a_run_whose_loop_runs_away_is_refused_by_name() -> None:
     assert np.max(np.abs(runs[2].u)) > 1e5
     with pytest.raises(ConfigError, match=r"run sine_00: its input grows .* runs away"):
         diagnose(TILT, runs)
+
+
+def test_a_runaway_whose_peaks_dip_once_is_refused() -> None:
+    """A beating loop's envelope dips: the runaway's eighth tenth at 0.3 of its swing. Before,
+    peaks that fell once were taken for an excitation, however far they grew."""
+    run = _runaway_pd_run(1.0, "beating")
+    eighth = slice(7 * len(run) // 10, 8 * len(run) // 10)
+    u = run.u.copy()
+    u[eighth] *= 0.3
+    with pytest.raises(ConfigError, match=r"run beating: its input grows .* runs away"):
+        refuse_runaway(Run(run.name, run.t, u, run.q))
+
+
+def _held_input(u: np.ndarray) -> Run:
+    t = np.arange(u.size) * DT
+    return Run("held", t, u, np.zeros(u.size))
+
+
+@pytest.mark.parametrize(
+    "u",
+    [
+        # A quasi-static ramp to 1 V after a 1 mV pre-load: refused before, as its peaks rose
+        # tenth by tenth to 1000 times the first.
+        np.concatenate([np.full(600, 1e-3), np.linspace(0.0, 1.0, 5400)]),
+        # A breakaway test: a 10 mV pre-load, then the level held: refused before (×200).
+        np.concatenate([np.full(3600, 0.01), np.full(2400, 2.0)]),
+    ],
+    ids=["ramp after a pre-load", "level after a pre-load"],
+)
+def test_an_input_that_grows_but_not_without_bound_is_not_a_runaway(u: np.ndarray) -> None:
+    refuse_runaway(_held_input(u))

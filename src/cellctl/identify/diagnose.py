@@ -34,6 +34,7 @@ from cellctl.identify.derivatives import savgol
 from cellctl.identify.fit import Move, fit, model_actuator_torque
 from cellctl.identify.localize import Disagreement, locate
 from cellctl.identify.polish import polish
+from cellctl.identify.runaway import refuse_runaway
 from cellctl.identify.runs import Run
 from cellctl.identify.shooting import Windows, delayed, gap
 
@@ -57,6 +58,7 @@ MIN_FIT_SAMPLES = 100  # moving samples the fit blocks must hold: a dozen parame
 MAX_MOVES = 4
 POLISHED = 3  # moves polished per round, best fast gaps first
 FINALIST_RANGE = 3.0  # ... among those within this factor of the best fast gap
+REFIT = Move("refit the given parameters")  # the move every round offers: the given kinds
 
 
 @dataclass(frozen=True)
@@ -276,9 +278,6 @@ def _with_breakaway(model: AxisModel, stuck: FitData) -> AxisModel:
     return model.with_effects(effects)
 
 
-REFIT = Move("refit the given parameters")
-
-
 def _penalized(gap_value: float, move: Move) -> float:
     """The gap with the complexity cost: each fitted number the move adds must earn PENALTY."""
     return gap_value * (1.0 + PENALTY * max(move.extra_parameters(), 0))
@@ -397,30 +396,6 @@ def equation_residual(model: AxisModel, data: FitData) -> Array:
     """τ_act − inertia·a − Σ force terms over the samples [N·m] or [N]."""
     tau = model_actuator_torque(model, data)
     return np.asarray(tau - model.inertia * data.a - np.asarray(model.force_torque(data.q, data.v)))
-
-
-RUNAWAY = 100.0  # [-] an input whose peak grows this much, tenth by tenth, is a loop gone unstable
-
-
-def refuse_runaway(run: Run) -> None:
-    """Refuse a run whose input grows without bound (an unstable loop), naming it.
-
-    Such a run is no excitation: its last swings (a closed loop with a delay it cannot bear
-    reached 270 000 V) outweigh the rest in every fit and gap, and no bench delivers them.
-    A run whose input peaks, tenth by tenth of the run, never fall and end RUNAWAY times the
-    first non-zero peak is refused.
-    """
-    peaks = np.array([np.max(np.abs(part)) for part in np.array_split(run.u, 10) if part.size])
-    nonzero = peaks[peaks > 0.0]
-    if nonzero.size < 5 or not np.all(np.diff(nonzero) >= 0.0):
-        return
-    if nonzero[-1] >= RUNAWAY * nonzero[0]:
-        raise ConfigError(
-            f"run {run.name}: its input grows tenth by tenth from {nonzero[0]:.3g} to "
-            f"{nonzero[-1]:.3g} (×{nonzero[-1] / nonzero[0]:.3g}): a loop that runs away "
-            "(unstable), not an excitation; record it with a loop that holds the axis "
-            "(lower gains, or the delay in the tuning) and diagnose that"
-        )
 
 
 def _with_and_without_breakaway(
