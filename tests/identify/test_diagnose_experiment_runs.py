@@ -17,8 +17,9 @@ import pytest
 
 from cellctl.effects import AxisModel, Coulomb, CoulombAsymmetric, Delay, Gravity, Viscous
 from cellctl.errors import ConfigError
-from cellctl.identify.diagnose import Diagnosis, diagnose
-from cellctl.identify.experiments import SimulatedAxis, free_decay, pd_gains
+from cellctl.identify import diagnose as diagnose_module
+from cellctl.identify.diagnose import DiagnoseOptions, Diagnosis, diagnose
+from cellctl.identify.experiments import SimulatedAxis, free_decay, pd_gains, sine_excitation
 from cellctl.identify.runaway import refuse_runaway
 from cellctl.identify.runs import Run
 
@@ -144,3 +145,48 @@ def _held_input(u: np.ndarray) -> Run:
 )
 def test_an_input_that_grows_but_not_without_bound_is_not_a_runaway(u: np.ndarray) -> None:
     refuse_runaway(_held_input(u))
+
+
+def test_whether_the_runs_have_input_is_decided_once_for_the_fit_and_the_polish(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A free decay beside a forced run: the input acts, so gain moves are offered, and the fit
+    and the polish are told so. Before, each decided over its own blocks or windows (the fit
+    over the fit blocks, the polish over the windows it picked), and could hold the inertia
+    while the moves freed the gain."""
+    pendulum = SimulatedAxis(PENDULUM, DT, QUANTUM)
+    kp, kd = pd_gains(PENDULUM.inertia, PENDULUM.gain, 4.0)
+    runs = [
+        free_decay(pendulum, 1.0, 8.0, name="decay"),
+        *sine_excitation(pendulum, [3.0], 0.5, seconds_each=8.0, kp=kp, kd=kd),
+    ]
+    told: list[object] = []
+    real_fit, real_polish = diagnose_module.fit, diagnose_module.polish
+
+    def fit(*args: Any, **kwargs: Any) -> Any:
+        told.append(kwargs.get("unforced"))
+        return real_fit(*args, **kwargs)
+
+    def polish(*args: Any, **kwargs: Any) -> Any:
+        told.append(kwargs.get("unforced"))
+        return real_polish(*args, **kwargs)
+
+    monkeypatch.setattr(diagnose_module, "fit", fit)
+    monkeypatch.setattr(diagnose_module, "polish", polish)
+    d = diagnose(PENDULUM.without("coulomb"), runs, DiagnoseOptions(max_moves=1))
+    assert told and set(told) == {False}, told
+    assert np.isfinite(d.gap_after)
+
+
+def test_the_fit_holds_the_inertia_only_when_told_the_runs_have_no_input() -> None:
+    """The fit takes the decision it is given, not one of its own over the block it sees."""
+    kp, kd = pd_gains(TILT.inertia, TILT.gain, 8.0)
+    runs = sine_excitation(
+        SimulatedAxis(TILT, DT, QUANTUM), [1.0, 5.0], 1.0, seconds_each=8.0, kp=kp, kd=kd
+    )
+    given = TILT.replace(inertia=2.0 * TILT.inertia)
+    train, _ = diagnose_module.prepare(runs, DiagnoseOptions()).fit_data(given, 0)
+    held = diagnose_module.fit(given, train, diagnose_module.REFIT, unforced=True).model
+    fitted = diagnose_module.fit(given, train, diagnose_module.REFIT, unforced=False).model
+    assert held.inertia == given.inertia
+    assert fitted.inertia != given.inertia

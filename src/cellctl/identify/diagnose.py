@@ -446,7 +446,10 @@ def diagnose(
             "run (longer runs, or a shorter --block)"
         )
     all_moving = [prep.fit_data(model, role)[0] for role in (0, 1, 2)]
-    unforced = not any(np.any(run.u) for run in runs)  # a free decay: the input never acts
+    # A free decay: the input never acts. Decided here once, over every sample of every run, and
+    # passed to the fit and the polish, which see only some blocks or windows: decided there
+    # too, they could disagree on mixed runs (gain moves offered while the polish held the head).
+    unforced = not any(np.any(run.u) for run in runs)
 
     def select_gap(m: AxisModel) -> float:
         return gap(m, prep.windows(1, m.delay_seconds))
@@ -466,7 +469,7 @@ def diagnose(
         scored = []
         moves = _moves(current, unforced=unforced)
         for move in tqdm(moves, desc="candidate moves", disable=not opts.progress, leave=False):
-            fitted = fit(current, train, move).model
+            fitted = fit(current, train, move, unforced=unforced).model
             scored += _with_and_without_breakaway(fitted, stuck, select_gap, move, unforced)
         # The fast fits rank the moves; the best few are polished by simulation error (their
         # equation-error biases differ) before the choice is made.
@@ -480,7 +483,11 @@ def diagnose(
             move = proposed
             touched = move.add or move.reshape
             candidate = polish(
-                fitted, lambda d: prep.windows(0, d), free_gain=move.free_gain, touched=touched
+                fitted,
+                lambda d: prep.windows(0, d),
+                free_gain=move.free_gain,
+                touched=touched,
+                unforced=unforced,
             )
             g = select_gap(candidate)
             if move.add is not None and move.drop is None:

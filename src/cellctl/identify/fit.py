@@ -84,9 +84,12 @@ def _solve(
     data: FitData,
     effects: list[Effect],
     probe: tuple[KindSpec, Shape] | None,
+    *,
     free_gain: bool,
+    unforced: bool,
 ) -> tuple[Array, float, list[Effect]]:
-    """Least squares for fixed shapes: (coefficients, residual RMS, effects rebuilt from them)."""
+    """Least squares for fixed shapes: (coefficients, residual RMS, effects rebuilt from them);
+    `unforced` (runs without input, decided by the caller over all of them) holds the inertia."""
     inputs = [e for e in effects if isinstance(SPECS.get(e.kind), InputSpec)]
     forces = [e for e in effects if isinstance(SPECS.get(e.kind), ForceSpec)]
     if probe is not None and isinstance(probe[0], InputSpec):
@@ -101,7 +104,7 @@ def _solve(
     if probe is not None and isinstance(probe[0], ForceSpec):
         blocks = [b for b in blocks if b[0].kind != probe[0].kind] + [(probe[0], probe[1])]
     columns = [spec.columns(data, shape) for spec, shape in blocks]
-    if not np.any(data.u):  # runs without input; a model that nulls the input is no such run
+    if unforced:  # runs without input (not a model whose deadzone nulls the input)
         return _solve_unforced(model, data, blocks, columns, free_gain=free_gain, inputs=inputs)
     tau = actuator_input(data, inputs, 1.0 if free_gain else model.gain)
     X = np.concatenate([tau[:, None]] + [-c for c in columns], axis=1)
@@ -174,7 +177,13 @@ def _subsample(data: FitData, n: int, seed: int = 0) -> FitData:
 
 
 def _search_shape(
-    model: AxisModel, data: FitData, effects: list[Effect], spec: KindSpec, free_gain: bool
+    model: AxisModel,
+    data: FitData,
+    effects: list[Effect],
+    spec: KindSpec,
+    *,
+    free_gain: bool,
+    unforced: bool,
 ) -> Shape:
     """The shape of `spec` minimising the equation error: grid, then Nelder–Mead."""
     small = _subsample(data, SEARCH_SAMPLES)
@@ -185,7 +194,7 @@ def _search_shape(
 
     def cost(shape: Array) -> float:
         s = tuple(float(x) for x in np.clip(shape, lows, highs))
-        return _solve(model, search, effects, (spec, s), free_gain)[1]
+        return _solve(model, search, effects, (spec, s), free_gain=free_gain, unforced=unforced)[1]
 
     grid = spec.shape_grid(data)
     scores = [cost(np.array(s)) for s in grid]
@@ -205,8 +214,13 @@ def _search_shape(
     return tuple(float(x) for x in best)
 
 
-def fit(model: AxisModel, data: FitData, move: Move) -> Fitted:
-    """The model after one move, every linear coefficient and the inertia (or gain) re-fitted."""
+def fit(model: AxisModel, data: FitData, move: Move, *, unforced: bool) -> Fitted:
+    """The model after one move, every linear coefficient and the inertia (or gain) re-fitted.
+
+    `unforced`: the runs have no input (a free decay), which the caller decides over all of them
+    (`data` is one block of them, and its input may be zero where the runs' is not): the inertia
+    is then held and the terms are fitted against it.
+    """
     effects = [e for e in model.effects if e.kind != move.drop]
     probe: tuple[KindSpec, Shape] | None = None
     kind = move.add or move.reshape
@@ -214,9 +228,13 @@ def fit(model: AxisModel, data: FitData, move: Move) -> Fitted:
         spec = SPECS[kind]
         probe = (
             spec,
-            _search_shape(model, data, effects, spec, move.free_gain) if spec.shape_names else (),
+            _search_shape(model, data, effects, spec, free_gain=move.free_gain, unforced=unforced)
+            if spec.shape_names
+            else (),
         )
-    coefs, residual, rebuilt = _solve(model, data, effects, probe, move.free_gain)
+    coefs, residual, rebuilt = _solve(
+        model, data, effects, probe, free_gain=move.free_gain, unforced=unforced
+    )
     if not np.all(np.isfinite(coefs)):
         return Fitted(model, np.inf)  # the input explains no acceleration: not a candidate
     if move.free_gain:

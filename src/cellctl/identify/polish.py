@@ -71,11 +71,13 @@ def polish(
     *,
     free_gain: bool = False,
     touched: str | None = None,
+    unforced: bool,
 ) -> AxisModel:
     """`model` with every parameter refined on the fit blocks' windows.
 
     `windows_for_delay(seconds) -> Windows` gives the fit windows for a delay (the input shift
-    is part of the model).
+    is part of the model). `unforced`: the runs have no input (a free decay), as the caller
+    decides over all of them, not over the windows picked here.
     """
     x_all, where = _flatten(model, free_gain, touched)
     delay_at = [
@@ -85,7 +87,7 @@ def polish(
     # Without input (a free decay) the motion fixes only the ratios of the terms to the inertia,
     # and nothing multiplies the gain: the head is held, or the fit would drift along that ridge.
     free = np.ones(len(x_all), dtype=bool)
-    free[0] = bool(np.any(fixed.u))
+    free[0] = not unforced
     if not free.any():
         return model
     x0 = x_all[free]
