@@ -6,13 +6,17 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 import pytest
 
 from cellctl.bench import diagnose as diagnose_bench
 from cellctl.bench import kin as kin_bench
 from cellctl.bench import servo as servo_bench
 from cellctl.cli import main
+from cellctl.effects import AxisModel, Viscous
 from cellctl.errors import ConfigError
+from cellctl.identify.diagnose import diagnose
+from cellctl.identify.runs import Run
 
 
 @pytest.fixture
@@ -70,12 +74,31 @@ def test_a_bench_run_that_cannot_be_measured_is_refused_before_it_starts(
 def test_bench_diagnose_does_not_advise_an_option_it_lacks(
     capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """The diagnosis's own advice ('a shorter --block') is model diagnose's; bench diagnose
-    says what it has instead."""
+    """The diagnosis's own refusal of runs too short for its blocks: model diagnose advises
+    --block, which bench diagnose lacks (it printed that advice beside a suffix saying so);
+    bench diagnose advises its --seconds alone."""
 
     def too_short(*_args: Any, **_kwargs: Any) -> None:
-        raise ConfigError("runs viscous: … (longer runs, or a shorter --block)")
+        n = 6000  # 6 s at 1 kHz of an axis that never moves: no motion in the fit blocks
+        still = Run("viscous", np.arange(n) * 1e-3, np.full(n, 0.01), np.full(n, 0.5))
+        diagnose(AxisModel("rig", "u", "q", 0.01, 1.0, (Viscous(b=0.02),)), [still])
 
     monkeypatch.setattr(diagnose_bench, "run", too_short)
+    assert main(["bench", "diagnose", "--cases", "viscous", "--seconds", "6"]) == 2
+    err = capsys.readouterr().err
+    assert "samples of motion in the fit blocks" in err and "--seconds, now 6" in err, err
+    assert "--block" not in err and "--window" not in err, err
+
+
+def test_bench_diagnose_passes_other_refusals_on_unchanged(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A refusal that no run length mends (a runaway loop) gets no advice about --seconds."""
+
+    def runaway(*_args: Any, **_kwargs: Any) -> None:
+        raise ConfigError("run sine_00: its input grows … a loop that runs away")
+
+    monkeypatch.setattr(diagnose_bench, "run", runaway)
     assert main(["bench", "diagnose", "--cases", "viscous", "--seconds", "5"]) == 2
-    assert "bench diagnose has no --block or --window" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "runs away" in err and "--seconds" not in err, err

@@ -6,13 +6,14 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from cellctl.cli import main
 from cellctl.effects import AxisModel, Delay, TorqueSaturation, Viscous
 from cellctl.errors import ConfigError
-from cellctl.identify.diagnose import EXPLAINED_GAP
-from cellctl.identify.runs import save_run
+from cellctl.identify.diagnose import EXPLAINED_GAP, RunsTooShortError, diagnose
+from cellctl.identify.runs import Run, save_run
 from cellctl.identify.synthetic import Excitation, closed_loop_run
 
 TRUTH = AxisModel(
@@ -134,7 +135,12 @@ def test_a_run_without_motion_is_refused(
     still = tmp_path / "still.csv"
     still.write_text("t,volts,angle\n" + "".join(f"{k * 1e-3:.3f},0.01,0.5\n" for k in range(8000)))
     argv = [str(model_file), str(still), "--json", str(tmp_path / "r.json")]
-    _expect_refusal(argv, capsys, "0 samples of motion in the fit blocks, fewer than 100")
+    _expect_refusal(
+        argv,
+        capsys,
+        "0 samples of motion in the fit blocks, fewer than 100: the axis must move in several "
+        "1 s blocks of each run (longer runs, or a shorter --block)",
+    )
 
 
 def test_a_run_that_is_not_utf8_is_refused_naming_the_line(
@@ -207,3 +213,13 @@ def test_a_delay_as_long_as_the_run_is_refused(
         "model late: its input delay (100 s) is half of run run (7.999 s)"
         in capsys.readouterr().err
     )
+
+
+def test_the_librarys_refusal_of_short_runs_names_no_command_line_option() -> None:
+    """diagnose() cannot know the caller's options: it names its own (DiagnoseOptions.block_s),
+    where it had advised model diagnose's --block to every caller."""
+    n = 6000
+    still = Run("still", np.arange(n) * 1e-3, np.full(n, 0.01), np.full(n, 0.5))
+    with pytest.raises(RunsTooShortError, match=r"longer runs, or a shorter block_s\)") as refused:
+        diagnose(TRUTH, [still])
+    assert "--" not in str(refused.value) and refused.value.shorter == ("block_s",)

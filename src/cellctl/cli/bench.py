@@ -20,6 +20,7 @@ from cellctl.cli.arguments import (
     positive_int,
 )
 from cellctl.errors import ConfigError
+from cellctl.identify.diagnose import RunsTooShortError
 from cellctl.robots import load_arm
 
 MIN_SERVO_TICKS = 10  # a median and percentiles of the tick need a few
@@ -159,9 +160,9 @@ def _diagnose(args: argparse.Namespace) -> int:
         )
     try:
         return _diagnose_cases(args, names)
-    except ConfigError as error:  # the diagnosis's advice names model diagnose's options
-        raise ConfigError(
-            f"{error} [bench diagnose has no --block or --window: lengthen its runs with --seconds]"
+    except RunsTooShortError as short:  # its blocks and windows are fixed: only --seconds helps
+        raise short.with_remedy(
+            f"longer runs: --seconds, now {args.seconds:g}; bench diagnose's blocks are fixed"
         ) from None
 
 

@@ -11,9 +11,13 @@ from typing import Any
 from cellctl.cli.outputs import check_output
 from cellctl.effects import load_axis_model
 from cellctl.errors import ConfigError
-from cellctl.identify.diagnose import DiagnoseOptions, diagnose
+from cellctl.identify.diagnose import DiagnoseOptions, RunsTooShortError, diagnose
 from cellctl.identify.recorded import run_from_recording
 from cellctl.identify.runs import load_run
+
+# The diagnosis's options that this command sets, by their DiagnoseOptions names: a refusal of
+# runs too short for the blocks names these.
+OPTION_OF = {"block_s": "--block", "window_s": "--window"}
 
 
 def register(sub: Any) -> None:
@@ -52,7 +56,11 @@ def _diagnose(args: argparse.Namespace) -> int:
         raise ConfigError("no runs: give RUN.csv files or --recording FILE.mcap --axis DEVICE.jN")
     options = DiagnoseOptions(window_s=args.window, block_s=args.block, progress=True)
     start = time.perf_counter()
-    diagnosis = diagnose(model, runs, options)
+    try:
+        diagnosis = diagnose(model, runs, options)
+    except RunsTooShortError as short:
+        shorter = " or ".join(OPTION_OF[name] for name in short.shorter)
+        raise short.with_remedy(f"longer runs, or a shorter {shorter}") from None
     report = diagnosis.report() | {
         "model": str(args.model),
         "runs": [str(p) for p in args.runs] + [f"{p}:{args.axis}" for p in args.recording],

@@ -61,6 +61,25 @@ FINALIST_RANGE = 3.0  # ... among those within this factor of the best fast gap
 REFIT = Move("refit the given parameters")  # the move every round offers: the given kinds
 
 
+class RunsTooShortError(ConfigError):
+    """The runs hold too little for the diagnosis's blocks or windows.
+
+    `problem` says what is missing and `shorter` which DiagnoseOptions fields, made shorter,
+    would help; the message advises them by those names. A command words its own remedy with
+    `with_remedy`, since only it knows its options (`model diagnose` has --block and --window,
+    `bench diagnose` only --seconds).
+    """
+
+    def __init__(self, problem: str, shorter: tuple[str, ...]) -> None:
+        self.problem = problem
+        self.shorter = shorter
+        super().__init__(f"{problem} (longer runs, or a shorter {' or '.join(shorter)})")
+
+    def with_remedy(self, remedy: str) -> ConfigError:
+        """The same problem with the caller's remedy in place of the options' names."""
+        return ConfigError(f"{self.problem} ({remedy})")
+
+
 @dataclass(frozen=True)
 class DiagnoseOptions:
     window_s: float = 0.2  # [s] multiple-shooting window
@@ -121,10 +140,11 @@ class Prepared:
                 qs.append(run.q[start : start + w + 1])
         if not q0:
             names = ", ".join(r.name for r in self.runs)
-            raise ConfigError(
+            raise RunsTooShortError(
                 f"runs {names}: no complete {self.window}-sample shooting window fits in a "
                 f"{('fit', 'select', 'test')[role]} block; the runs are too short for the blocks "
-                "(each run needs several blocks of each role) — use --block or --window shorter"
+                "(each run needs several blocks of each role)",
+                shorter=("block_s", "window_s"),
             )
         return Windows(np.array(q0), np.array(v0), np.array(us), np.array(qs), self.dt)
 
@@ -440,10 +460,11 @@ def diagnose(
     train, stuck = prep.fit_data(model, 0)
     if len(train.q) < MIN_FIT_SAMPLES:
         names = ", ".join(r.name for r in runs)
-        raise ConfigError(
+        raise RunsTooShortError(
             f"runs {names}: {len(train.q)} samples of motion in the fit blocks, fewer than "
             f"{MIN_FIT_SAMPLES}: the axis must move in several {opts.block_s:g} s blocks of each "
-            "run (longer runs, or a shorter --block)"
+            "run",
+            shorter=("block_s",),
         )
     all_moving = [prep.fit_data(model, role)[0] for role in (0, 1, 2)]
     # A free decay: the input never acts. Decided here once, over every sample of every run, and
