@@ -27,6 +27,7 @@ from cellctl.cli.arguments import (
 )
 from cellctl.cli.outputs import check_output
 from cellctl.effects import AxisModel, load_axis_model
+from cellctl.identify.derivatives import MIN_SAMPLES
 from cellctl.identify.experiments import (
     STEADY_TAIL_S,
     V_MIN,
@@ -46,7 +47,6 @@ from cellctl.identify.experiments import (
 
 BANDWIDTH_HZ = 8.0  # [Hz] the sine experiment's default PD bandwidth
 ENCODER_QUANTUM = 2 * math.pi / 4096  # [rad] default resolution: a 1024-line encoder, ×4
-MIN_SAMPLES = 16  # samples a held level or a record must have (the experiments' own floor)
 # Plant steps one command may take: the default step sweep is 722,500 (34 levels × 4,250
 # samples × 5 substeps, 12 s here), so 1e8 is about half an hour; --dt 1e-9 or a billion
 # levels asked for hours or days, in a loop that shows no progress.

@@ -35,6 +35,7 @@ from numpy.typing import ArrayLike
 
 from cellctl.geometry import Array
 from cellctl.identify.decay_fit import FreeDecayFit, fit_free_decay
+from cellctl.identify.derivatives import MIN_SAMPLES
 from cellctl.identify.friction_curve import (
     DELTA_BOUNDS,
     MIN_CURVE_POINTS,
@@ -137,8 +138,10 @@ def step_sweep(
         raise ExperimentError(f"step_sweep: kick must be a magnitude ≥ 0, got {kick}")
     n_kick = _samples(kick_s, rig.dt, "step_sweep: kick_s")
     n_hold = _samples(hold_s, rig.dt, "step_sweep: hold_s")
-    if n_hold < 16:
-        raise ExperimentError(f"step_sweep: hold_s = {hold_s} s holds fewer than 16 samples")
+    if n_hold < MIN_SAMPLES:  # what a level's derivatives need
+        raise ExperimentError(
+            f"step_sweep: hold_s = {hold_s} s holds fewer than {MIN_SAMPLES} samples"
+        )
     runs = []
     for run_name, level in zip(run_names(name, x.size), x.tolist(), strict=True):
         u = np.concatenate([np.full(n_kick, kick * np.sign(level)), np.full(n_hold, level)])
@@ -233,6 +236,6 @@ def sine_excitation(
 def free_decay(rig: AxisRig, q0: float, seconds: float, *, name: str = "free_decay") -> Run:
     """Release the axis from rest at q0 with u = 0 and record it for `seconds` [s]."""
     n = _samples(seconds, rig.dt, "free_decay: seconds")
-    if n < 16:
-        raise ExperimentError(f"free_decay: {seconds} s is fewer than 16 samples")
+    if n < MIN_SAMPLES:
+        raise ExperimentError(f"free_decay: {seconds} s is fewer than {MIN_SAMPLES} samples")
     return _record(rig, np.zeros(n), q0, name)
