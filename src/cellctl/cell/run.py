@@ -80,6 +80,8 @@ def run_cell(
             report.update(figures)
         else:
             report[name] = figures
+    if not traces:  # stopped before the first phase (Ctrl-C while the viewer waited for a page)
+        report["ended_by"] = "stopped before the cell started"
     if options.plot is not None and traces:
         title = f"{cell.name}: {cell.task.name}"
         failed = draw_figure(lambda path: plot_runs(traces, path, title), options.plot)

@@ -230,6 +230,12 @@ def _load(args: argparse.Namespace) -> CellFile:
         cell = cell.with_task(args.task.resolve())
     if args.port is not None:
         cell = cell.with_port(args.port)
+    if args.compare_uncorrected is not None and cell.arm is None:  # it had been ignored
+        flag = "--compare-uncorrected" if args.compare_uncorrected else "--no-compare-uncorrected"
+        raise ConfigError(
+            f"{cell.path}: {flag} is about the robot's drawing without the field correction, "
+            f"and the cell has no robot (rigs: {', '.join(cell.rigs) or 'none'})"
+        )
     juggler = {k: v for k, v in (("throws", args.throws), ("throw", args.throw)) if v is not None}
     if juggler:
         cell = cell.with_rig_settings("juggler", **juggler)
