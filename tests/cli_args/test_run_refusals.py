@@ -43,3 +43,13 @@ def test_a_run_stopped_before_its_first_phase_says_so(
     options = RunOptions(run_dir=tmp_path, progress=False)
     report = run_cell(load_cell(CELLS / "pendulum.toml"), options, stopped)
     assert report["ended_by"] == "stopped before the cell started"
+
+
+def test_viewing_a_study_cell_says_there_is_nothing_live(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """Before: "tables: unknown key(s) contact, estimator, …" from the cell-file loader."""
+    assert main(["view", str(CELLS / "lps-drawing.toml")]) == 2
+    err = capsys.readouterr().err
+    assert "a study cell runs in-process on a virtual clock" in err
+    assert "nothing live to view" in err

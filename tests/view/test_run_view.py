@@ -59,7 +59,7 @@ from pathlib import Path
 from cellctl.cli import run
 server = run._serve(int(sys.argv[2]))
 cell = run._load(argparse.Namespace(cell=Path(sys.argv[1]), task=None, port=int(sys.argv[3]),
-                                    throws=None, throw=None))
+                                    throws=None, throw=None, compare_uncorrected=None))
 viewer = run._start_viewer(cell, server)
 print("modules:", json.dumps(sorted(sys.modules)))
 viewer.close()

@@ -27,11 +27,11 @@ from typing import TYPE_CHECKING, Any
 
 from tqdm import tqdm
 
+from cellctl.cell.studies import study_of
 from cellctl.cli.arguments import base_port, http_port
 from cellctl.cli.outputs import check_output, check_plot
 from cellctl.errors import ConfigError
 from cellctl.outputs import draw_figure, write_json
-from cellctl.tomlfile import read_toml
 
 if TYPE_CHECKING:
     import viser
@@ -101,7 +101,7 @@ def _run(args: argparse.Namespace) -> int:
     check_output(args.report, "--report")
     check_plot(args.plot)  # its path and its format: the figure comes after the whole run
     check_output(args.run_dir, "--run-dir", directory=True)
-    study = _study_of(args.cell)
+    study = study_of(args.cell)
     if study is not None:
         return _run_study(args, study)
     # The viewer's server first (it imports viser alone): the page loads while the cell is read.
@@ -155,22 +155,8 @@ def _exit_code(report: dict[str, Any]) -> int:
     return 0
 
 
-STUDIES = ("lps-drawing",)  # cell files run in-process ([cell].study)
 RIGS = ("juggler", "pendulum")  # the report sections a rig's summary goes into
 _PROCESS_ONLY = ("view", "duration", "task", "port", "throws", "throw", "compare_uncorrected")
-
-
-def _study_of(path: Path) -> str | None:
-    """The in-process study a cell file names in [cell].study, or None (a cell of devices)."""
-    try:
-        _, data = read_toml(path, "cell file")
-    except ConfigError:
-        return None  # load_cell names the problem
-    cell = data.get("cell", {})
-    study = cell.get("study") if isinstance(cell, dict) else None
-    if study is not None and study not in STUDIES:
-        raise ConfigError(f"{path} [cell].study: {study!r}; known: {', '.join(STUDIES)}")
-    return study if isinstance(study, str) else None
 
 
 def _run_study(args: argparse.Namespace, study: str) -> int:

@@ -18,7 +18,9 @@ from typing import Any
 from cellctl.bus.config import BusConfig
 from cellctl.bus.shutdown import stop_on_signals
 from cellctl.cell.config import CellFile, load_cell
+from cellctl.cell.studies import study_of
 from cellctl.cli.arguments import base_port, http_port
+from cellctl.errors import ConfigError
 from cellctl.robots import ROBOTS_DIR
 
 # The repository's cell, wherever the command is run from (a relative path failed elsewhere).
@@ -105,6 +107,11 @@ def _run(args: argparse.Namespace) -> int:
     from cellctl.view import Viewer, start_replay, start_viewer  # viser: only when viewing
 
     logging.basicConfig(level=logging.INFO, format="cellctl: %(message)s")
+    if study_of(args.cell) is not None:  # its tables are not a cell of devices'
+        raise ConfigError(
+            f"{args.cell}: a study cell runs in-process on a virtual clock (`cellctl run "
+            f"{args.cell} --plot F.png` draws it): there is nothing live to view"
+        )
     cell = load_cell(args.cell)
     if args.bus_port is not None:
         cell = cell.with_port(args.bus_port)
