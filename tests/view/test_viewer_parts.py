@@ -122,6 +122,35 @@ def test_the_status_table_says_alive_rate_and_age() -> None:
     assert "| tracker | **DOWN** | — | 12.5 s ago |" in text
 
 
+def test_a_rig_that_sent_its_summary_and_exited_is_done_not_down() -> None:
+    """Before: a rig that finished its campaign read **DOWN**, as a crashed one does."""
+    rows = [DeviceRow("pendulum", False, None, 3.0, True), DeviceRow("juggler", False, None, 3.0)]
+    text = status_table(rows)
+    assert "| pendulum | done |" in text
+    assert "| juggler | **DOWN** |" in text
+
+
+def test_the_live_cell_marks_a_rig_finished_by_its_summary() -> None:
+    from cellctl.bus import Bus
+    from cellctl.bus.messages import RigEvent
+    from cellctl.view._live import LiveCell
+
+    with Bus(BusConfig.listener(free_port_block(1))) as bus:
+        live = LiveCell(bus, "partstest", load_arm("crs-a255"), None)
+        outcome = bus.publisher("cellctl/partstest/pendulum/outcome", RigEvent)
+        outcome.put(RigEvent(stamp=1.0, event="trial", detail="{}"))
+        time.sleep(0.2)
+        assert not [r for r in live.picture(2.0).devices if r.finished]
+        outcome.put(RigEvent(stamp=1.5, event="summary", detail="{}"))
+        deadline = time.monotonic() + 5.0
+        while time.monotonic() < deadline:
+            rows = {r.device: r for r in live.picture(2.0).devices}
+            if "pendulum" in rows and rows["pendulum"].finished:
+                break
+            time.sleep(0.02)
+        assert rows["pendulum"].finished
+
+
 def test_the_cli_joins_every_endpoint_of_the_mesh() -> None:
     cell = load_cell(ROOT / "cells" / "fixtureless.toml").with_port(19500)
     config = mesh_endpoints(cell)

@@ -20,6 +20,7 @@ from cellctl.bus.messages import (
     Message,
     Notice,
     PoseSample,
+    RigEvent,
     RigState,
     RobotMode,
     Status,
@@ -70,6 +71,7 @@ class LiveCell:
         self._rigs: dict[str, RigState] = {}  # rig device -> its newest state
         self._notices: dict[str, Notice] = {}  # device -> its newest notice
         self._alive: dict[str, bool] = {}
+        self._finished: set[str] = set()  # rigs whose summary came: their exit is their end
         self._joints: deque[JointState] = deque(maxlen=QUEUE)
         self._tasks: deque[TaskPoint] = deque(maxlen=QUEUE)
         self._palettes: deque[PoseSample] = deque(maxlen=QUEUE)
@@ -108,6 +110,8 @@ class LiveCell:
                 self._notices[topic.split("/", 3)[2]] = message  # type: ignore[assignment]
             elif stream == RIG_STATE:
                 self._rigs[topic.split("/", 3)[2]] = message  # type: ignore[assignment]
+            elif isinstance(message, RigEvent) and message.event == "summary":
+                self._finished.add(topic.split("/", 3)[2])
             self.received += 1
 
         return on_message
@@ -166,6 +170,7 @@ class LiveCell:
                     self._alive.get(name),
                     status.rate_hz if status is not None else None,
                     now - seen if seen is not None else None,
+                    name in self._finished,
                 )
             )
         return rows

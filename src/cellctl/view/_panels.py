@@ -41,6 +41,8 @@ def status_table(rows: list[DeviceRow]) -> str:
     lines = ["| device | alive | rate | last sample |", "|---|---|---|---|"]
     for row in rows:
         alive = {True: "**up**", False: "**DOWN**", None: "—"}[row.alive]
+        if row.finished and row.alive is not True:
+            alive = "done"  # exited after its summary: not the DOWN of a crash
         age = "—" if row.age_s is None else f"{row.age_s * 1e3:.0f} ms ago"
         if row.age_s is not None and row.age_s >= 1.0:
             age = f"{row.age_s:.1f} s ago"

@@ -19,6 +19,7 @@ class DeviceRow(NamedTuple):
     alive: bool | None  # its liveliness token is up (None: not known, e.g. in a replay)
     rate_hz: float | None  # [Hz] its loop rate from its last `status`; None: none seen
     age_s: float | None  # [s] now − the stamp of its newest sample; None: none seen
+    finished: bool = False  # a rig that sent its summary: gone because it is done, not down
 
 
 @dataclass
