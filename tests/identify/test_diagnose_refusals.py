@@ -75,7 +75,9 @@ def test_the_true_model_still_explains_the_data(run_csv: Path) -> None:
     code, report_file = _diagnose(TRUTH, run_csv)
     report = json.loads(report_file.read_text(encoding="utf-8"))
     assert code == 0 and report["gap_after"] < EXPLAINED_GAP
-    assert report["verdict"] == "the model explains the data: nothing is missing"
+    assert report["verdict"].startswith(
+        "the model explains the data: nothing these runs resolve is missing (gap "
+    )
 
 
 @pytest.mark.parametrize(("input_column", "coordinate"), [("angle", "angle"), ("t", "angle")])

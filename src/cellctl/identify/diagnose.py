@@ -112,9 +112,13 @@ class Diagnosis:
                 f"{self.gap_after:.3g} (1: no better than keep going), and no move of the "
                 "library shrinks it"
             )
+        # "Nothing missing" is relative to the runs: an effect they barely excite (a quadratic
+        # drag in one slow free decay: 5 % of gap, where a move must buy 10 %) is not resolved,
+        # so the verdict says what it can vouch for, with the gap to judge it by.
+        resolved = f"nothing these runs resolve is missing (gap {self.gap_after:.3g})"
         if self.dropped:  # a term the data did not need, and nothing missing
-            return f"the model explains the data without {', '.join(self.dropped)}"
-        return "the model explains the data: nothing is missing"
+            return f"the model explains the data without {', '.join(self.dropped)}: {resolved}"
+        return f"the model explains the data: {resolved}"
 
 
 def _with_breakaway(model: AxisModel, stuck: FitData) -> AxisModel:
