@@ -297,7 +297,8 @@ def run_sensor_based(
         for sample in world.arrived():
             palette.update(sample.stamp, sample.X_SP @ inverse(ws.X_RP))
             q_s = encoders[round(sample.stamp / world.dt)]
-            J_prior = None if prior_R is None else prior_R @ arm.jacobian(q_s)[:3]
+            J_arm = arm.jacobian(q_s)[:3]  # the model's, in B: the prior's and the analytic's
+            J_prior = None if prior_R is None else prior_R @ J_arm
             if with_model and isinstance(estimator, WindowedJacobian):
                 estimator.set_prior(J_prior)
             # The guard judges the sample on the estimate from before it: an estimate that has
@@ -306,7 +307,7 @@ def run_sensor_based(
             J_before = estimator.J
             report = estimator.update(q_s, sample.p_S)
             if analytic:
-                J_S = J_guard = R_SB @ arm.jacobian(q_s)[:3]
+                J_S = J_guard = R_SB @ J_arm
             else:
                 J_S, J_guard = report.J, J_before
             J_true = R_SB @ world.truth.jacobian(q_s)
